@@ -212,8 +212,10 @@ def simulate(compiled: CompiledModel, t_end: float, **kwargs):
         Parameter overrides by dotted name (no recompilation).
     inputs : dict, optional
         External inputs: name -> function of time or constant.
-    method : str, default "RK45"
-        Any `scipy.integrate.solve_ivp` method; implicit ones get the analytic Jacobian.
+    method : str or OdeSolver class, default "RK45"
+        Any `scipy.integrate.solve_ivp` method; implicit ones get the analytic Jacobian. "BDF" is acausal's
+        own `acausal.bdf.BDF` (the same NDF formulas and step control as scipy's, with band or sparse LU of the
+        Newton matrix); `scipy.integrate.BDF` (the class) selects scipy's.
     rtol, atol, max_step, t_eval, n_points
         Passed to the solver (`n_points` makes an evenly spaced `t_eval`).
 

@@ -323,6 +323,20 @@ class LinearStage:
 
 def _small_solve(v, k):
     """Gaussian elimination with partial pivoting on Python floats (k <= 4): A = v[:k*k], b = v[k*k:]."""
+    if k == 1:
+        return None if v[0] == 0.0 else [v[1] / v[0]]
+    if k == 2:
+        a, b_, c, d, e, f = v
+        if abs(c) > abs(a):                  # pivot on the larger first-column entry
+            a, b_, c, d, e, f = c, d, a, b_, f, e
+        if a == 0.0:
+            return None
+        m = c / a
+        d2 = d - m * b_
+        if d2 == 0.0:
+            return None
+        z1 = (f - m * e) / d2
+        return [(e - b_ * z1) / a, z1]
     A = [v[i * k:(i + 1) * k] for i in range(k)]
     b = v[k * k:]
     for c in range(k):
@@ -410,7 +424,7 @@ class NumericModel:
         return np.asarray(self.final(W), dtype=float).ravel()
 
     def jacobian(self, W):
-        """Sparse (CSC) or dense d x'/d x at W, or None when not available."""
+        """Sparse (CSC) or dense d x'/d x at W (its stages already run), or None when not available."""
         if self.jac_fun is None:
             return None
         vals = np.asarray(self.jac_fun(W), dtype=float).ravel()
@@ -520,7 +534,7 @@ def generate(red: ReducedSystem, *, keep_inputs=()) -> NumericModel:
     # sparse Jacobian of the derivatives with respect to the states (only without numeric blocks)
     jac_rows = jac_cols = jac_fun = None
     if stages:
-        # no analytic Jacobian through run-time solved blocks: give the structure, for grouped differences
+        # through run-time solved blocks: the structure, and the implicit-function-theorem Jacobian
         state_index = {se.Symbol(s_): j for j, s_ in enumerate(red.states)}
         zdeps = {}
         for kind, it, exprs in specs:
@@ -544,6 +558,7 @@ def generate(red: ReducedSystem, *, keep_inputs=()) -> NumericModel:
             rows += [i] * len(deps)
             cols += sorted(deps)
         jac_rows, jac_cols = np.array(rows, dtype=int), np.array(cols, dtype=int)
+        jac_fun = _stage_jacobian(specs, dx, red.states, z_names, W_syms, jac_rows, jac_cols)
     if not stages:
         state_syms = {se.Symbol(s): j for j, s in enumerate(red.states)}
         rows, cols, vals = [], [], []
@@ -651,6 +666,111 @@ def _observed_source(red: ReducedSystem, slots, external, keep, constant, tspecs
         lines.append(f"    out[{n!r}] = {name_of(n)}")
     lines.append("    return out")
     return "\n".join(lines) + "\n", tuple(allnames)
+
+
+class StageJacobian:
+    """d x'/d x of a model with run-time solved blocks, by the implicit function theorem.
+
+    Each block k solves g_k(x, z_1..z_k) = 0 for its unknowns z_k (a linear block's g is A z - b), so
+    dz_k/dx = -(dg_k/dz_k)^-1 (dg_k/dx + sum_{m<k} dg_k/dz_m dz_m/dx), and x' = f(x, z) gives
+    d x'/d x = df/dx + df/dz dz/dx. All partial derivatives are compiled into one function; the chain is
+    evaluated on small dense matrices. W must hold the z values (the stages run first).
+    """
+
+    def __init__(self, parts, blocks, fx, fz, n, n_z, rows, cols):
+        self.parts = parts                # W -> all partial derivatives, flat
+        self.blocks = blocks              # per block: (z rows, m, (Gz idx), (Gx pos, idx), (Gzz pos, idx))
+        self.fx, self.fz = fx, fz         # (flat positions, value indices) into the n x n / n x n_z matrices
+        self.n, self.n_z = n, n_z
+        self.rows, self.cols = rows, cols
+
+    def __call__(self, W):
+        v = np.asarray(self.parts(W), dtype=float).ravel()
+        n, n_z = self.n, self.n_z
+        Zx = np.zeros((n_z, n))
+        for zr, m, (gz_pos, gz_i), (gx_pos, gx_i), (gzz_pos, gzz_i) in self.blocks:
+            Gz = np.zeros(m * m)
+            Gz[gz_pos] = v[gz_i]
+            rhs = np.zeros(m * n)
+            rhs[gx_pos] = v[gx_i]
+            rhs = rhs.reshape(m, n)
+            if len(gzz_pos):
+                Gzz = np.zeros(m * n_z)
+                Gzz[gzz_pos] = v[gzz_i]
+                rhs += Gzz.reshape(m, n_z) @ Zx
+            try:
+                Zx[zr] = -np.linalg.solve(Gz.reshape(m, m), rhs)
+            except np.linalg.LinAlgError:
+                Zx[zr] = np.nan           # a singular block: the rhs itself fails here and says why
+        J = np.zeros(n * n)
+        J[self.fx[0]] = v[self.fx[1]]
+        J = J.reshape(n, n)
+        if len(self.fz[0]):
+            Fz = np.zeros(n * n_z)
+            Fz[self.fz[0]] = v[self.fz[1]]
+            J += Fz.reshape(n, n_z) @ Zx
+        return J[self.rows, self.cols]
+
+
+def _stage_jacobian(specs, dx, states, z_names, W_syms, rows, cols):
+    """A StageJacobian for the blocks `specs` and derivatives `dx`, or None when something is not
+    differentiable (then the solvers use finite differences on the pattern)."""
+    n, n_z = len(states), len(z_names)
+    xsym = {se.Symbol(s_): j for j, s_ in enumerate(states)}
+    zsym = {se.Symbol(z): j for j, z in enumerate(z_names)}
+    exprs = []
+
+    def add(e):
+        exprs.append(e)
+        return len(exprs) - 1
+
+    blocks = []
+    for kind, it, ex in specs:
+        zs = [se.Symbol(v) for v in it.vars]
+        m = len(zs)
+        if kind == "linear":
+            A, b = ex[:m * m], ex[m * m:]
+            g = [sum((A[i * m + j] * zs[j] for j in range(m)), se.Integer(0)) - b[i] for i in range(m)]
+        else:
+            g = list(ex)
+        own = {z: j for j, z in enumerate(zs)}
+        gz, gx, gzz = ([], []), ([], []), ([], [])
+        for i, gi in enumerate(g):
+            for sym in gi.free_symbols:
+                if sym in own:
+                    target, pos = gz, i * m + own[sym]
+                elif sym in xsym:
+                    target, pos = gx, i * n + xsym[sym]
+                elif sym in zsym:
+                    target, pos = gzz, i * n_z + zsym[sym]
+                else:
+                    continue
+                d = safe_diff(gi, sym)
+                if d is None:
+                    return None
+                if d != 0:
+                    target[0].append(pos)
+                    target[1].append(add(d))
+        zr = np.array([zsym[z] for z in zs], dtype=int)
+        blocks.append((zr, m) + tuple((np.array(p, dtype=int), np.array(q, dtype=int)) for p, q in (gz, gx, gzz)))
+    fx, fz = ([], []), ([], [])
+    for i, e in enumerate(dx):
+        for sym in e.free_symbols:
+            if sym in xsym:
+                target, pos = fx, i * n + xsym[sym]
+            elif sym in zsym:
+                target, pos = fz, i * n_z + zsym[sym]
+            else:
+                continue
+            d = safe_diff(e, sym)
+            if d is None:
+                return None
+            if d != 0:
+                target[0].append(pos)
+                target[1].append(add(d))
+    arr = lambda pq: (np.array(pq[0], dtype=int), np.array(pq[1], dtype=int))
+    # evaluated once per few steps: not worth LLVM optimisation time
+    return StageJacobian(_lambdify(W_syms, exprs, opt=0), blocks, arr(fx), arr(fz), n, n_z, rows, cols)
 
 
 class _Zeros:

@@ -34,6 +34,38 @@ class RunOutput:
     message: str
 
 
+def solver_options(method, cm, ev):
+    """The solve_ivp method and its Jacobian options for a compiled model.
+
+    "BDF" is acausal's own BDF (`acausal.bdf.BDF`: same NDF formulas and step control as scipy's, band/sparse
+    Newton matrices), fed the compiled Jacobian as values on its pattern, or grouped finite differences on
+    that pattern when the model has run-time solved blocks. Other implicit methods get the Jacobian as a
+    matrix (or its sparsity); an `OdeSolver` class passes through and is treated the same way.
+    """
+    from scipy.integrate import BDF as ScipyBDF, LSODA, Radau
+    from .bdf import BDF
+    num = cm.numeric
+    if method == "BDF":
+        method = BDF
+    if isinstance(method, type) and issubclass(method, BDF):
+        if num.jac_rows is None:
+            return method, {}
+        pattern = (num.jac_rows, num.jac_cols)
+        if num.jac_fun is not None:
+            return method, {"jac_pattern": pattern, "jac_values": ev.jac_values}
+        return method, {"jac_pattern": pattern}
+    implicit = method in ("Radau", "LSODA") or (isinstance(method, type) and issubclass(method, (ScipyBDF, Radau, LSODA)))
+    if not implicit:
+        return method, {}
+    if num.jac_fun is not None:
+        return method, {"jac": ev.jac}
+    if num.jac_rows is not None and num.n_states > 8 and not (method == "LSODA" or method is LSODA):
+        from scipy import sparse
+        return method, {"jac_sparsity": sparse.csc_matrix((np.ones(len(num.jac_rows)), (num.jac_rows, num.jac_cols)),
+                                                          shape=(num.n_states, num.n_states))}
+    return method, {}
+
+
 class HybridRunner:
     """Runs one simulation of a compiled model (see simulate.simulate)."""
 
@@ -58,6 +90,8 @@ class HybridRunner:
         self.rel_slots = list(range(len(num.discrete_names) - self.n_rel, len(num.discrete_names)))
         self._gscale = [0.0] * self.n_rel          # largest |guard| seen, per relation (its round-off scale)
         self.progress = progress
+        self.solver_njev = 0       # Jacobian evaluations (analytic or finite differences) and LU factorisations
+        self.solver_nlu = 0
         self._has_time_conditions = bool(cm.numeric.time_events or cm.runtime.time_events)
         nom = np.asarray(cm.runtime.state_nominal, dtype=float)
         self.scale = np.where(nom > 0, nom, 1.0)
@@ -191,13 +225,7 @@ class HybridRunner:
         recent = []
         stops = list(tev) + [t1]
         stop_i = 0
-        jac = ev.jac if (cm.numeric.jac_fun is not None and self.method in ("BDF", "Radau", "LSODA")) else None
-        sparsity = None
-        num = cm.numeric
-        if jac is None and self.method in ("BDF", "Radau") and num.jac_rows is not None and num.n_states > 8:
-            from scipy import sparse
-            sparsity = sparse.csc_matrix((np.ones(len(num.jac_rows)), (num.jac_rows, num.jac_cols)),
-                                         shape=(num.n_states, num.n_states))
+        method, opts = solver_options(self.method, cm, ev)
         stalls, last_stall_t = 0, None
         while t < t1:
             while stop_i < len(stops) and stops[stop_i] <= t:
@@ -213,10 +241,11 @@ class HybridRunner:
             if self.t_eval is not None:
                 # the segment end is always an output point: the state there starts the next segment
                 te = np.union1d(self.t_eval[(self.t_eval >= t) & (self.t_eval <= seg_end)], [seg_end])
-            opts = {"jac": jac} if jac is not None else ({"jac_sparsity": sparsity} if sparsity is not None else {})
-            sol = solve_ivp(ev, (t, seg_end), x, method=self.method, rtol=self.rtol, atol=self.atol,
+            sol = solve_ivp(ev, (t, seg_end), x, method=method, rtol=self.rtol, atol=self.atol,
                             max_step=self.max_step, events=gfuns or None, t_eval=te, **opts)
             nseg += 1
+            self.solver_njev += int(getattr(sol, "njev", 0) or 0)
+            self.solver_nlu += int(getattr(sol, "nlu", 0) or 0)
             if not isinstance(sol.y, np.ndarray) or sol.y.ndim != 2:      # no output point in this segment
                 sol.y = np.zeros((len(x), 0))
                 sol.t = np.zeros(0)

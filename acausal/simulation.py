@@ -182,6 +182,14 @@ class RhsEvaluator:
             self.last_full = full.copy()
         return full[:self.n].copy()
 
+    def jac_values(self, t, x):
+        """The compiled Jacobian's values on its pattern (num.jac_rows, num.jac_cols)."""
+        self.njev += 1
+        W = self.load(t, x)
+        if self.num.stages:
+            self.num.evaluate(W)
+        return self.num.jac_fun(W)
+
     def jac(self, t, x):
         self.njev += 1
         W = self.load(t, x)
@@ -336,7 +344,8 @@ def simulate(cm, t_end: float, *, t_start: float = 0.0, x0: dict | None = None, 
     if t_eval is None and n_points is not None:
         t_eval = np.linspace(t_start, t_end, int(n_points))
     t_eval = None if t_eval is None else np.asarray(t_eval, dtype=float)
-    ev.dense_jac = method == "LSODA"
+    from scipy.integrate import LSODA
+    ev.dense_jac = method == "LSODA" or method is LSODA
     if num.n_states == 0:
         return _algebraic_result(cm, ev, p, t_start, t_end, t_eval, n_points, input_fns, wall0, method)
     runner = HybridRunner(cm, ev, p, method=method, rtol=rtol, atol=atol, max_step=max_step, t_eval=t_eval,
@@ -345,8 +354,10 @@ def simulate(cm, t_end: float, *, t_start: float = 0.0, x0: dict | None = None, 
     out = runner.run(t_start, t_end, x)
     T, X, Drows = out.t, out.x, out.discrete
     Wm = ev.work_matrix(T, X, Drows, out.t_mid)
-    stats = {"nfev": ev.nfev, "njev": ev.njev, "nsteps": out.nsteps, "n_events": len(out.events),
-             "n_segments": out.n_segments, "method": method, "wall_time": _time.perf_counter() - wall0}
+    stats = {"nfev": ev.nfev, "njev": max(ev.njev, runner.solver_njev), "nlu": runner.solver_nlu,
+             "nsteps": out.nsteps, "n_events": len(out.events),
+             "n_segments": out.n_segments,
+             "method": method if isinstance(method, str) else getattr(method, "__name__", str(method)), "wall_time": _time.perf_counter() - wall0}
     params_dict = dict(zip(cm.runtime.parameters, p))
     disc = {n: Drows[i] for i, n in enumerate(num.discrete_names) if not n.startswith("__")}
     return SimulationResult(cm, T, X, W=Wm, events=out.events, modes=out.modes, stats=stats,
