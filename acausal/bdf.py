@@ -349,6 +349,7 @@ class BDF(OdeSolver):
             warnings.warn("The following arguments have no effect for the acausal BDF solver: "
                           + ", ".join(f"`{k}`" for k in extraneous), stacklevel=2)
         super().__init__(fun, t0, y0, t_bound, vectorized, support_complex=False)
+        self._raw_fun = fun                   # called directly in the Newton loop (counted there)
         n = self.n
         if not max_step > 0:
             raise ValueError("max_step must be positive")
@@ -389,7 +390,9 @@ class BDF(OdeSolver):
                 S = sparse.coo_matrix(J0)
                 pattern = (S.row.astype(np.intp), S.col.astype(np.intp))
                 if linear_solver == "auto" and n >= 16:
-                    linear_solver = "sparse"     # a sparse callable may change its pattern: keep a general LU
+                    # a callable may return a different pattern at every call: a general sparse LU, not a band
+                    # fixed from the first call (give jac_pattern/jac_values or jac_sparsity for a band)
+                    linear_solver = "sparse"
             self._J0 = J0
         else:
             self._J0 = None
@@ -442,6 +445,8 @@ class BDF(OdeSolver):
         return min(100 * h0, h1, span, self.max_step)
 
     def _update_jacobian(self, t, y, f=None, first=False):
+        if self.n == 0:
+            return
         nw = self._newton
         kind = self._jac_kind
         if kind == "values":
@@ -478,7 +483,7 @@ class BDF(OdeSolver):
     def _newton_iterate(self, t_new, y_pred, c, psi, inv_scale):
         """Simplified Newton for d = y - y_pred: (I - c J) dy = c f(y) - psi - d; returns (ok, iterations, y, d)."""
         solve = self._newton.solve
-        fun = self.fun
+        fun = self._raw_fun
         n = self.n
         tol = self._newton_tol
         y = y_pred.copy()
@@ -486,12 +491,15 @@ class BDF(OdeSolver):
         w = psi.copy()                        # psi + d
         norm_old = None
         for k in range(NEWTON_MAXITER):
+            self.nfev += 1
             f = fun(t_new, y)
-            if not np.isfinite(f).all():
-                return False, k + 1, y, d
+            if type(f) is not np.ndarray or f.dtype != np.float64:
+                f = np.asarray(f, dtype=float).reshape(n)
             dy = solve(c * f - w)
             v = dy * inv_scale
             norm = np.sqrt(v.dot(v) / n)
+            if not norm < np.inf:                 # f or the solution not finite
+                return False, k + 1, y, d
             if norm_old is not None:
                 rate = norm / norm_old
                 if rate >= 1.0 or rate ** (NEWTON_MAXITER - k) / (1.0 - rate) * norm > tol:

@@ -66,6 +66,20 @@ def solver_options(method, cm, ev):
     return method, {}
 
 
+class _StepCounter:
+    """An event function that never fires: solve_ivp calls it once at the start and once after every step."""
+
+    terminal = False
+    direction = 0.0
+
+    def __init__(self):
+        self.calls = 0
+
+    def __call__(self, t, x):
+        self.calls += 1
+        return 1.0
+
+
 class HybridRunner:
     """Runs one simulation of a compiled model (see simulate.simulate)."""
 
@@ -237,10 +251,13 @@ class HybridRunner:
             gfuns = self._guard_functions(d)
             if self.progress:
                 gfuns = gfuns + [self._progress_probe(t0, t1)]
+            counter = None
             te = None
             if self.t_eval is not None:
                 # the segment end is always an output point: the state there starts the next segment
                 te = np.union1d(self.t_eval[(self.t_eval >= t) & (self.t_eval <= seg_end)], [seg_end])
+                counter = _StepCounter()           # with output points, len(sol.t) does not count steps
+                gfuns = gfuns + [counter]
             sol = solve_ivp(ev, (t, seg_end), x, method=method, rtol=self.rtol, atol=self.atol,
                             max_step=self.max_step, events=gfuns or None, t_eval=te, **opts)
             nseg += 1
@@ -249,7 +266,7 @@ class HybridRunner:
             if not isinstance(sol.y, np.ndarray) or sol.y.ndim != 2:      # no output point in this segment
                 sol.y = np.zeros((len(x), 0))
                 sol.t = np.zeros(0)
-            nsteps += len(sol.t) if te is None else 0
+            nsteps += max(len(sol.t) - 1, 0) if counter is None else max(counter.calls - 1, 0)
             if sol.status == -1:
                 raise self._failure(sol, d)
             xl = sol.y[:, -1] if sol.y.size else x

@@ -15,6 +15,9 @@ For every N, in one run, side by side:
 * simulation over (0, 1) s at rtol = 1e-6 with RK45 and BDF: best of 3 wall-clock times of
   ``ac.simulate`` and of the baseline ``solve_ivp`` with the same method, their ratio, and the number of
   right-hand-side evaluations of both (the baseline's count includes its finite-difference Jacobian calls);
+  acausal's "BDF" is its own solver (``acausal.bdf.BDF``: the NDF formulas and step control of scipy's BDF,
+  with a band LU of the Newton matrix fed by the compiled Jacobian); for comparison the same compiled model
+  is also timed on scipy's own ``BDF`` class, with its step and rhs counts;
 * agreement of the final states: acausal's states are the spring-dampers' ``phi_rel``/``w_rel`` (MSL state
   selection), so the baseline's absolute state is mapped with ``chain_relative_state``. The agreement is
   checked in a separate accuracy run (DOP853, rtol = atol = 1e-10 on both sides) and also reported for the
@@ -181,7 +184,15 @@ def run_size(N: int, repeats: int, log) -> dict:
         t_b, (y_b, _, nfev_b) = best_of(repeats, lambda: baseline.simulate_chain(N, method, RTOL))
         r[method] = {"t_ac": t_ac, "t_base": t_b, "ratio": t_ac / t_b,
                      "nfev_ac": res.stats["nfev"], "njev_ac": res.stats["njev"], "nsteps_ac": res.stats["nsteps"],
-                     "nfev_base": nfev_b, "err": agreement(cm, res.x[-1], y_b)}
+                     "nlu_ac": res.stats.get("nlu", 0), "nfev_base": nfev_b, "err": agreement(cm, res.x[-1], y_b)}
+        if method == "BDF":
+            # the same model on scipy's own BDF (sparse Jacobian, SuperLU): what the solver contributes
+            from scipy.integrate import BDF as ScipyBDF
+            from acausal.bdf import _plan_newton
+            t_sp, res_sp = best_of(repeats, lambda: ac.simulate(cm, 1.0, rtol=RTOL, method=ScipyBDF))
+            plan = _plan_newton(cm.numeric.n_states, (cm.numeric.jac_rows, cm.numeric.jac_cols), "auto")
+            r[method].update(t_scipy=t_sp, nsteps_scipy=res_sp.stats["nsteps"], nfev_scipy=res_sp.stats["nfev"],
+                             lin=plan.kind + (f" {plan.bandwidth[0]}/{plan.bandwidth[1]}" if plan.bandwidth else ""))
 
     log(f"N = {N}: accuracy run (DOP853, rtol = atol = {TIGHT:g}) ...")
     t0 = time.perf_counter()
@@ -250,7 +261,13 @@ def report(results: list, repeats: int) -> None:
         row("ratio acausal / baseline", [r[method]["ratio"] for r in results], "{:.3f}")
         row("rhs evaluations acausal", [r[method]["nfev_ac"] for r in results], "{:d}")
         if method == "BDF":
-            row("jacobian evaluations acausal", [r[method]["njev_ac"] for r in results], "{:d}")
+            row("jacobian evaluations / LUs acausal", [f"{r[method]['njev_ac']}/{r[method]['nlu_ac']}"
+                                                       for r in results])
+            row("steps acausal", [r[method]["nsteps_ac"] for r in results], "{:d}")
+            row("Newton matrix (kind, lower/upper band)", [r[method]["lin"] for r in results])
+            row("acausal model on scipy's BDF [s]", [r[method]["t_scipy"] for r in results])
+            row("  its steps / rhs evaluations", [f"{r[method]['nsteps_scipy']}/{r[method]['nfev_scipy']}"
+                                                 for r in results])
         row("rhs evaluations baseline (incl. FD jac)", [r[method]["nfev_base"] for r in results], "{:d}")
         row("final-state rel. difference", [r[method]["err"] for r in results], "{:.2e}")
         if method == "BDF":
