@@ -503,6 +503,11 @@ class BDF(OdeSolver):
             if norm_old is not None:
                 rate = norm / norm_old
                 if rate >= 1.0 or rate ** (NEWTON_MAXITER - k) / (1.0 - rate) * norm > tol:
+                    # corrections at the round-off level of y do not contract (y + dy rounds back to y):
+                    # that is convergence, not divergence
+                    u = y * inv_scale
+                    if norm <= 100 * EPS * np.sqrt(u.dot(u) / n):
+                        return True, k + 1, y, d
                     return False, k + 1, y, d
             y += dy
             d += dy
@@ -575,7 +580,8 @@ class BDF(OdeSolver):
                 h_abs *= rho
                 _rescale_differences(D, order, rho)
                 self.n_equal_steps = 0
-                self._lu_stale = True
+                # the factorisation is kept: the iteration converged, and if the old matrix no longer serves
+                # the smaller step, the failed iteration brings a fresh Jacobian (scipy's BDF does the same)
                 continue
             break
 

@@ -320,18 +320,22 @@ class HybridRunner:
                             hint=f"{h.component}.decide() does not accept the transition its guard announces "
                                  f"(mode {h.labels[int(round(d[list(ev.num.discrete_names).index(h.mode_var)]))]})",
                             t=t)
-                recent.extend([t] * (len(ch) + (1 if fired is not None and fired[0] == "rel" else 0)))
-                recent = [r for r in recent if t - r <= self.chatter_window]
+                recent.extend((t, c.component) for c in ch)
+                if fired is not None and fired[0] == "rel":
+                    recent.append((t, "relation " + ev.num.relation_texts[fired[1]]))
+                recent = [r for r in recent if t - r[0] <= self.chatter_window]
                 if len(recent) > self.chatter_count or len(events) > self.max_events:
                     comps = sorted({c.component for c in ch})
+                    rels = sorted({src for _, src in recent if src.startswith("relation ")})
+                    involved = [f"{c} (modes {', '.join(sorted({e.from_mode for e in ch if e.component == c} | {e.to_mode for e in ch if e.component == c}))})"
+                                for c in comps] + rels
                     raise ChatteringError(
                         f"Chattering: {len(recent)} events within {self.chatter_window:g} s around t = {t:.9g} s"
                         if len(recent) > self.chatter_count else
                         f"More than {self.max_events} events before t = {t:.9g} s",
-                        hint="components involved: " + ", ".join(
-                            f"{c} (modes {', '.join(sorted({e.from_mode for e in ch if e.component == c} | {e.to_mode for e in ch if e.component == c}))})"
-                            for c in comps) + "; a mode change that immediately undoes itself usually means a "
-                        "guard that is zero on both sides of a switch", t=t)
+                        hint="involved: " + (", ".join(involved) or "?") + "; a mode change or relation that "
+                        "immediately undoes itself usually means a guard that is zero on both sides of a switch "
+                        "(or a tolerance too tight for the model's round-off)", t=t)
                 if not np.array_equal(d_new, d) or not np.array_equal(x, x_before):
                     # duplicate the event point with the values after the event
                     T_out.append(np.array([t]))
@@ -431,8 +435,13 @@ class HybridRunner:
             else:
                 order = np.argsort(-np.abs(f) / self.scale)[:5]
                 detail = "fastest-changing states: " + ", ".join(f"{names[i]} (x' = {f[i]:.3g})" for i in order)
-        return SimulationError(f"Solver {self.method} failed at t = {t:.9g} s: {sol.message}; {detail}",
-                               hint="the model may be stiff (try method='BDF'), singular, or blowing up", t=t)
+        name = self.method if isinstance(self.method, str) else getattr(self.method, "__name__", str(self.method))
+        implicit = name in ("BDF", "Radau", "LSODA")
+        hint = ("the model may be singular or blowing up there, or have a non-smooth equation (a kink or jump in "
+                "a state derivative that no event marks); try method='Radau', which copes better with kinks, "
+                "or another rtol" if implicit else
+                "the model may be stiff (try method='BDF' or 'Radau'), singular, or blowing up")
+        return SimulationError(f"Solver {name} failed at t = {t:.9g} s: {sol.message}; {detail}", hint=hint, t=t)
 
     def _blowup(self, t, x):
         names = self.cm.numeric.state_names

@@ -759,3 +759,39 @@ def test_simulate_with_scipy_bdf_class(compiled_chain, chain_reference, bdf_step
     for n in compiled_chain.state_names:
         ref = chain_reference[n]
         assert np.max(np.abs(res[n] - ref)) <= 100 * rtol * np.max(np.abs(ref)), n
+
+
+# ---------------------------------------------------------------------------------------------------------------
+# Stiff hydraulic models of the library: behaviour like scipy's BDF where scipy's works, and no false Newton
+# divergence where the corrections fall below the round-off of the states (there scipy's BDF stops).
+# ---------------------------------------------------------------------------------------------------------------
+
+def _model_run(name):
+    import importlib
+    mod = importlib.import_module(f"acausal.models.{name}")
+    cm = ac.compile_model(mod.model())
+    run = dict(mod.RUN)
+    t_end = run.pop("t_end")
+    run = {k: v for k, v in run.items() if k in ("rtol", "atol", "max_step", "x0")}
+    return cm, t_end, run
+
+
+def test_clutch_hydraulics_takes_the_steps_scipys_bdf_takes():
+    cm, t_end, run = _model_run("clutch_hydraulics")
+    ours = ac.simulate(cm, t_end, method="BDF", **run)
+    theirs = ac.simulate(cm, t_end, method=scipy.integrate.BDF, **run)
+    ref = ac.simulate(cm, t_end, method="Radau", **{**run, "rtol": 1e-9})
+    assert abs(ours.stats["nsteps"] - theirs.stats["nsteps"]) <= 0.1 * theirs.stats["nsteps"]
+    scale = np.max(np.abs(ref.x), axis=0) + 1e-12
+    assert np.max(np.abs(ours.x[-1] - ref.x[-1]) / scale) < 1e-5
+
+
+def test_synchroniser_actuation_resting_at_a_stop_does_not_stall_bdf():
+    """The shift piston rests against its stop for 0.1 s: Newton corrections of ~1e-19 (scaled) do not change
+    the states at all, which a contraction-rate test alone reads as divergence."""
+    cm, t_end, run = _model_run("synchroniser_actuation")
+    ours = ac.simulate(cm, t_end, method="BDF", **run)
+    ref = ac.simulate(cm, t_end, method="Radau", **{**run, "rtol": 1e-9})
+    assert [(e.component, e.to_mode) for e in ours.events] == [(e.component, e.to_mode) for e in ref.events]
+    scale = np.max(np.abs(ref.x), axis=0) + 1e-12
+    assert np.max(np.abs(ours.x[-1] - ref.x[-1]) / scale) < 1e-5
