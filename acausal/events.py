@@ -247,8 +247,8 @@ class HybridRunner:
             seg_end = stops[stop_i] if stop_i < len(stops) else t1
             ev.set_discrete(d)
             tmid = 0.5 * (t + seg_end)
-            ev.W[1] = tmid
-            gfuns = self._guard_functions(d)
+            ev.set_time_mid(tmid)
+            gfuns = self._guard_functions(d, t, x)
             if self.progress:
                 gfuns = gfuns + [self._progress_probe(t0, t1)]
             counter = None
@@ -301,7 +301,7 @@ class HybridRunner:
                     # a time event: conditions on time now take their values of the next segment
                     nxt = next((s_ for s_ in stops if s_ > t), t1)
                     tmid = 0.5 * (t + nxt)
-                    ev.W[1] = tmid
+                    ev.set_time_mid(tmid)
                 x_before = x.copy()
                 d_new, x, ch = self._decide(t, x, d, False, fired)
                 events.extend(ch)
@@ -361,7 +361,7 @@ class HybridRunner:
             modes.update(h.mode_history(D, self.cm.numeric.discrete_names))
         return RunOutput(T, X, D, M, events, modes, nsteps, nseg, True, "ok")
 
-    def _guard_functions(self, d):
+    def _guard_functions(self, d, t0=None, x0=None):
         funs = []
         ev, n = self.ev, self.n
         cache = {"key": None, "val": None}
@@ -388,13 +388,22 @@ class HybridRunner:
                 g.direction = 1.0
                 g.h, g.j = hi, j
                 funs.append(g)
+        start = full(t0, x0) if (self.n_rel and x0 is not None) else None
         for k in range(self.n_rel):
             slot = self.rel_slots[k]
             kk = self.rel_offset + k
             true_side = d[slot] == 1.0          # relation holds: guard < 0 (or <= 0); watch it rise
+            # A relation toggled at its crossing can start the segment a round-off away on the side it just
+            # left. Measured from that start value, a guard that keeps moving the wrong way crosses at once
+            # (so a sliding mode shows up as chattering instead of passing unnoticed).
+            v0 = 0.0
+            if start is not None:
+                s0 = start[kk]
+                if (true_side and s0 > 0.0) or (not true_side and s0 < 0.0):
+                    v0 = float(s0)
 
-            def g(t, x, kk=kk, up=true_side):
-                v = full(t, x)[kk]
+            def g(t, x, kk=kk, up=true_side, v0=v0):
+                v = full(t, x)[kk] - v0
                 if v == 0.0:
                     return -1e-300 if up else 1e-300
                 return v

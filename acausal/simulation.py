@@ -152,6 +152,12 @@ class RhsEvaluator:
 
     def set_discrete(self, d):
         self.W[self.ds] = d
+        self.last_key = None                     # the kept evaluation belongs to other modes
+
+    def set_time_mid(self, tmid):
+        """The time at which conditions on time are evaluated (the middle of the integration segment)."""
+        self.W[1] = tmid
+        self.last_key = None
 
     def load(self, t, x):
         W = self.W

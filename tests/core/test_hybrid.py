@@ -197,3 +197,26 @@ def test_progress_bar_updates_during_a_segment(capsys):
     ac.simulate(ac.compile_model(m), 1.0, progress=True, max_step=1e-3)
     err = capsys.readouterr().err
     assert err.count("\r  t = ") >= 40          # drawn while integrating, not only at segment ends
+
+
+class Relay(ac.Component):
+    """An ideal relay brake: a torque of fixed size against the speed's sign (a sliding mode at w = 0)."""
+
+    flange = ac.RotationalFlange(doc="Flange")
+    w = Variable(unit="rad/s", doc="Speed")
+
+    def equations(self):
+        return [Eq(self.w, der(self.flange.phi)), Eq(self.flange.tau, ac.if_else(self.w > 0, 1.0, -1.0))]
+
+
+def test_chattering_relation_is_named_in_the_error():
+    m = ac.Model("relay")
+    j = m.add(Inertia("j", J=1.0))
+    r = m.add(Relay("relay"))
+    m.connect(j.flange_b, r.flange)
+    cm = ac.compile_model(m)
+    t0 = time.perf_counter()
+    with pytest.raises(ac.ChatteringError) as exc:
+        ac.simulate(cm, 2.0, x0={"j.w": 1.0})
+    assert time.perf_counter() - t0 < 10.0
+    assert "relation" in str(exc.value) and "relay.w" in str(exc.value).replace("j.w", "relay.w")
