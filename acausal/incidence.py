@@ -2,11 +2,16 @@
 
 For every (equation, unknown) pair the structural passes need to know whether the equation can be solved
 for the unknown explicitly: it is *linear* in it, and its coefficient involves which other unknowns. This is
-the only symbolic inspection before the structure is fixed; the passes after it see integers only.
+the only symbolic inspection before the structure is fixed; the passes after it see integers only, plus one
+number per pair: the partial derivative at a generic point (every symbol set to a fixed pseudo-random value),
+with which state selection tells constraints that are independent in structure only (two springs in
+parallel: phi_rel1 = phi_b - phi_a and phi_rel2 = phi_b - phi_a) from really independent ones.
 """
 
 from __future__ import annotations
 
+import hashlib
+import math
 from dataclasses import dataclass
 
 import symengine as se
@@ -28,6 +33,7 @@ class Incidence:
     eqs: tuple
     eq_origins: tuple
     prefer_state: tuple
+    generic: tuple = ()      # eq -> {unknown: d residual / d unknown at a generic point (float)}; may be empty
 
 
 def build_incidence(flat: FlatSystem) -> Incidence:
@@ -45,9 +51,12 @@ def build_incidence(flat: FlatSystem) -> Incidence:
     unknown_syms = {se.Symbol(n): i for n, i in index.items()}
     varying = {se.Symbol("t")} | {se.Symbol(n) for n in flat.inputs}
     eqs = []
+    generic = []
+    point: dict = {}
     for eq in flat.equations:
         r = eq.residual
         row = {}
+        grow = {}
         syms = [s for s in r.free_symbols if s in unknown_syms]
         for s in syms:
             d = r.diff(s)
@@ -55,6 +64,9 @@ def build_incidence(flat: FlatSystem) -> Incidence:
                 zero = {dv: se.Integer(0) for dv in d.atoms(se.Derivative) if s not in dv.args[0].free_symbols}
                 d = d.xreplace(zero) if zero else d
             d = tidy(d)
+            g = _generic_value(d, point)
+            if g is not None:
+                grow[unknown_syms[s]] = g
             dfree = d.free_symbols
             if s in dfree or _has_nonpolynomial(d, s) or _may_vanish(d):
                 row[unknown_syms[s]] = None
@@ -64,12 +76,36 @@ def build_incidence(flat: FlatSystem) -> Incidence:
                     c = c | {-1}                 # time-varying coefficient (see index_reduction.TIME_VARYING)
                 row[unknown_syms[s]] = c
         eqs.append(row)
+        generic.append(grow)
     pref = []
     for n in names:
         info = flat.variables.get(n)
         pref.append(bool(info and info.prefer_state))
     return Incidence(tuple(names), tuple(der_of), tuple(eqs), tuple(e.origin for e in flat.equations),
-                     tuple(pref))
+                     tuple(pref), tuple(generic))
+
+
+def _generic_value(d, point: dict):
+    """d at a generic point: every symbol at a fixed pseudo-random value in [0.6, 1.6) (from its name).
+
+    None when d does not evaluate to a finite real number there."""
+    if isinstance(d, se.Number):
+        try:
+            return float(d)
+        except (TypeError, RuntimeError):
+            return None
+    free = d.free_symbols
+    for x in free:
+        if x not in point:
+            h = int(hashlib.sha256(x.name.encode()).hexdigest()[:12], 16)
+            point[x] = se.Float(0.6 + (h % 10 ** 9) / 10 ** 9)
+    try:
+        v = complex(d.xreplace({x: point[x] for x in free}))
+    except (TypeError, RuntimeError, ValueError, ZeroDivisionError):
+        return None
+    if v.imag != 0.0 or not math.isfinite(v.real):
+        return None
+    return v.real
 
 
 def _has_nonpolynomial(d, s) -> bool:

@@ -142,8 +142,16 @@ def pantelides(inc: Incidence, max_differentiations: int = 50) -> PantelidesResu
     return PantelidesResult(var_names, der_of, base_of, eq_rows, equations, eq_der, eq_pred)
 
 
-def _select(g_eqs, z_vars, rows, priority) -> list:
-    """Choose len(g_eqs) variables of z_vars, matched to distinct equations, best priority first."""
+def _select(g_eqs, z_vars, rows, priority, coef=None) -> list:
+    """Choose len(g_eqs) variables of z_vars whose Jacobian columns are independent, best priority first.
+
+    With generic coefficient values (`coef(e, v)`), independence is numerical (greedy over the linear matroid
+    of the columns, which keeps the best-priority basis); without them, structural (greedy augmenting paths
+    over the transversal matroid)."""
+    if coef is not None and len(g_eqs) <= 400:
+        chosen = _select_numeric(g_eqs, z_vars, rows, priority, coef)
+        if chosen is not None:
+            return chosen
     gset = set(g_eqs)
     zset = set(z_vars)
     adjv = {v: [] for v in z_vars}
@@ -165,14 +173,69 @@ def _select(g_eqs, z_vars, rows, priority) -> list:
     return chosen
 
 
-def dummy_derivatives(pr: PantelidesResult, prefer_state) -> set:
-    """The set of derivative variables that become algebraic (dummy derivatives)."""
+def _select_numeric(g_eqs, z_vars, rows, priority, coef):
+    """Greedy choice of independent columns of the generic Jacobian d g / d z; None if a value is missing."""
+    import numpy as np
+    ei = {e: i for i, e in enumerate(g_eqs)}
+    zset = set(z_vars)
+    cols = {v: np.zeros(len(g_eqs)) for v in z_vars}
+    for e in g_eqs:
+        for v in rows[e]:
+            if v in zset:
+                c = coef(e, v)
+                if c is None:
+                    return None
+                cols[v][ei[e]] = c
+    basis, chosen = [], []
+    for v in sorted(z_vars, key=priority):
+        col = cols[v]
+        size = float(np.linalg.norm(col))
+        if size == 0.0:
+            continue
+        r = col / size
+        for _ in range(2):                       # Gram-Schmidt, repeated for orthogonality
+            for q in basis:
+                r = r - (q @ r) * q
+        nrm = float(np.linalg.norm(r))
+        if nrm > 1e-8:
+            basis.append(r / nrm)
+            chosen.append(v)
+            if len(chosen) == len(g_eqs):
+                return chosen
+    return _RankDeficient(len(chosen), len(g_eqs))
+
+
+class _RankDeficient(list):
+    """Marker: the differentiated constraints are dependent (rank r < m) at a generic point."""
+
+    def __init__(self, rank, m):
+        super().__init__()
+        self.rank, self.m = rank, m
+
+
+def dummy_derivatives(pr: PantelidesResult, prefer_state, generic=(), eq_origins=()) -> set:
+    """The set of derivative variables that become algebraic (dummy derivatives).
+
+    `generic` (Incidence.generic) gives the constraint Jacobian at a generic point, so that the remaining
+    states are independent numerically, not only in structure."""
     rows, der_of, base_of = pr.eq_rows, pr.der_of, pr.base_of
 
     def priority(v):
         base, order = base_of[v]
         pref = prefer_state[base] if base < len(prefer_state) else False
         return (1 if pref else 0, -order, pr.var_names[v])
+
+    coef = None
+    if generic:
+        by_base = {}
+
+        def coef(e, v):
+            # g = f^(k): the coefficient of the highest derivative b^(p + k) is d f / d b^(p)
+            src, k = pr.equations[e]
+            if src not in by_base:
+                by_base[src] = {base_of[u]: val for u, val in generic[src].items()}
+            base, order = base_of[v]
+            return by_base[src].get((base, order - k))
 
     g = [e for e in range(len(rows)) if pr.eq_der[e] < 0 and pr.equations[e][1] >= 1]
     dummies: set = set()
@@ -181,7 +244,15 @@ def dummy_derivatives(pr: PantelidesResult, prefer_state) -> set:
     z = sorted({v for e in g for v in rows[e] if der_of[v] < 0 and base_of[v][1] >= 1})
     pred_var = {d: v for v, d in enumerate(der_of) if d >= 0}
     while g:
-        chosen = _select(g, z, rows, priority)
+        chosen = _select(g, z, rows, priority, coef)
+        if isinstance(chosen, _RankDeficient):
+            names = sorted({eq_origins[pr.equations[e][0]] if eq_origins else f"equation {pr.equations[e][0]}"
+                            for e in g})
+            raise StructurallySingularError(
+                f"The model's constraints are redundant: {chosen.m} differentiated constraint equations have "
+                f"rank {chosen.rank} (they fix the same motion twice, e.g. a closed loop of rigid couplings)",
+                problems=[f"constraint from {n}" for n in names[:12]],
+                hint="remove one of the rigid couplings in the loop, or make one of them compliant")
         dummies.update(chosen)
         g = [pr.eq_pred[e] for e in g if pr.eq_pred[e] >= 0 and pr.equations[pr.eq_pred[e]][1] >= 1]
         z = [pred_var[v] for v in chosen if v in pred_var and base_of[pred_var[v]][1] >= 1]

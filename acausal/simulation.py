@@ -13,7 +13,7 @@ import time as _time
 
 import numpy as np
 
-from .errors import ModelError, ParameterError
+from .errors import ModelError, ParameterError, SimulationError
 from .results import SimulationResult
 
 
@@ -327,6 +327,31 @@ def _blocks_fn(ev, Wm):
     return blocks
 
 
+def _check_finite_start(cm, ev, x, t0):
+    """Every variable must be finite at the start: a division by zero there means equations that are singular
+    at these parameter values (e.g. two rigid couplings that fix the same motion twice), which would
+    otherwise give NaN or infinite results without a word."""
+    num = cm.numeric
+    Wm = ev.work_matrix(np.array([t0]), x[None, :], None, np.array([ev.W[1]]))
+    with np.errstate(all="ignore"):
+        try:
+            obs = num.observed_function()(Wm, _blocks_fn(ev, Wm))
+        except SimulationError:
+            raise
+        except (ArithmeticError, ValueError, np.linalg.LinAlgError):
+            obs = {}
+        f = ev.full(t0, x)[:num.n_states] if num.n_states else np.zeros(0)
+    bad = [n for n, v in obs.items() if not np.all(np.isfinite(np.asarray(v, dtype=float)))]
+    bad += [f"der({num.state_names[i]})" for i in range(num.n_states) if not np.isfinite(f[i])]
+    if bad:
+        raise SimulationError(
+            f"Model '{cm.name}' at t = {t0:g} s: {len(bad)} variables are not finite: " + ", ".join(bad[:12])
+            + (" ..." if len(bad) > 12 else ""),
+            hint="a division by zero in the solved equations: the equations may be singular for these parameter "
+                 "values (two rigid couplings fixing the same motion, a zero inertia or stiffness) or at this "
+                 "initial state", t=t0)
+
+
 def simulate(cm, t_end: float, *, t_start: float = 0.0, x0: dict | None = None, params: dict | None = None,
              inputs: dict | None = None, method: str = "RK45", rtol: float = 1e-6, atol=None,
              max_step: float = np.inf, t_eval=None, n_points: int | None = None,
@@ -345,6 +370,7 @@ def simulate(cm, t_end: float, *, t_start: float = 0.0, x0: dict | None = None, 
     tev0 = time_event_times(cm, p, t_start, t_end)
     ev.W[1] = 0.5 * (t_start + (tev0[0] if tev0 else t_end))
     x = initial_state(cm, ev, x0, t_start)
+    _check_finite_start(cm, ev, x, t_start)
     if atol is None:
         atol = rtol * np.asarray(cm.runtime.state_nominal, dtype=float) if num.n_states else rtol
     if t_eval is None and n_points is not None:

@@ -321,7 +321,7 @@ def analyze_structure(inc: Incidence, model_name: str = "model", free_ends=()) -
     """Balance check, Pantelides index reduction with dummy derivatives, state selection, BLT, tearing."""
     check_balance(inc, model_name, free_ends)
     pr = pantelides(inc)
-    dd = dummy_derivatives(pr, inc.prefer_state)
+    dd = dummy_derivatives(pr, inc.prefer_state, inc.generic, inc.eq_origins)
     n_vars = len(pr.var_names)
     states = [v for v in range(n_vars) if pr.der_of[v] >= 0 and pr.der_of[v] not in dd]
     state_set = set(states)

@@ -1,0 +1,95 @@
+"""State selection that is right numerically, not only in structure (Mattsson-Soederlind needs the
+differentiated constraints to be non-singular in the chosen dummy derivatives, not merely matchable).
+
+Two compliant elements in parallel have the same relative angle: their two preferred relative states are
+structurally independent but equal, so at most one pair of them can be states. Redundant rigid couplings at
+parameter values that make them coincide are reported, not integrated into NaN.
+"""
+
+import numpy as np
+import pytest
+
+import acausal as ac
+from acausal.index_reduction import _RankDeficient, _select_numeric
+from acausal.library.rotational import Damper, IdealGear, Inertia, SpringDamper, Torque
+
+
+def _two_masses(*elements):
+    m = ac.Model("parallel")
+    j1 = m.add(Inertia("j1", J=1.0))
+    j2 = m.add(Inertia("j2", J=2.0))
+    els = [m.add(e) for e in elements]
+    m.connect(j1.flange_b, *[e.flange_a for e in els])
+    m.connect(*[e.flange_b for e in els], j2.flange_a)
+    return ac.compile_model(m, cache=False)
+
+
+def test_two_spring_dampers_in_parallel_follow_the_two_mass_closed_form():
+    cm = _two_masses(SpringDamper("s1", c=100.0, d=1.0), SpringDamper("s2", c=50.0, d=2.0))
+    assert len(cm.state_names) == 4
+    assert sum(n.startswith(("s1.", "s2.")) for n in cm.state_names) == 2      # one relative pair only
+    res = ac.simulate(cm, 1.0, x0={"j1.w": 1.0, "j2.w": 0.0, "j1.phi": 0.0, "j2.phi": 0.0}, rtol=1e-10,
+                      atol=1e-12)
+    t = res.t
+    # relative coordinate: mu x'' + d x' + c x = 0, mu = J1 J2 / (J1 + J2), x(0) = 0, x'(0) = -1
+    mu, c, d = 2.0 / 3.0, 150.0, 3.0
+    wn = np.sqrt(c / mu)
+    z = d / (2 * np.sqrt(c * mu))
+    wd = wn * np.sqrt(1 - z ** 2)
+    rel = np.exp(-z * wn * t) * (-np.cos(wd * t) + z * wn / wd * np.sin(wd * t))
+    assert np.max(np.abs(res["j2.w"] - res["j1.w"] - rel)) < 1e-7
+    assert np.allclose(res["j1.w"] + 2.0 * res["j2.w"], 1.0, atol=1e-9)           # momentum
+    assert np.allclose(res["s1.phi_rel"], res["s2.phi_rel"], atol=1e-12)
+
+
+def test_spring_damper_parallel_to_damper_equals_one_spring_damper():
+    a = _two_masses(SpringDamper("sd", c=100.0, d=1.0), Damper("dmp", d=2.0))
+    b = _two_masses(SpringDamper("sd", c=100.0, d=3.0))
+    x0 = {"j1.w": 1.0, "j2.w": 0.0, "j1.phi": 0.0, "j2.phi": 0.0}
+    ra = ac.simulate(a, 0.5, x0=x0, rtol=1e-10, atol=1e-12, n_points=51)
+    rb = ac.simulate(b, 0.5, x0=x0, rtol=1e-10, atol=1e-12, n_points=51)
+    for v in ("j1.w", "j2.w", "sd.tau"):
+        assert np.allclose(ra[v] if v != "sd.tau" else ra["sd.tau"] + ra["dmp.tau"], rb[v], atol=1e-8)
+
+
+def _gear_loop(r2):
+    m = ac.Model("loop")
+    j1 = m.add(Inertia("j1", J=1.0))
+    j2 = m.add(Inertia("j2", J=2.0))
+    g1 = m.add(IdealGear("g1", ratio=2.0))
+    g2 = m.add(IdealGear("g2", ratio=r2))
+    src = m.add(Torque("src", tau=1.0))
+    m.connect(src.flange, j1.flange_a)
+    m.connect(j1.flange_b, g1.flange_a, g2.flange_a)
+    m.connect(g1.flange_b, g2.flange_b, j2.flange_a)
+    return ac.compile_model(m, cache=False)
+
+
+def test_gears_of_different_ratio_in_parallel_lock_and_split_the_torque():
+    res = ac.simulate(_gear_loop(3.0), 0.1)
+    # locked: tau_a1 + tau_a2 = 1 (source), 2 tau_a1 + 3 tau_a2 = 0 (no torque left for j2)
+    assert np.allclose(res["j1.w"], 0.0) and np.allclose(res["j2.w"], 0.0)
+    assert np.allclose(res["g1.flange_a.tau"], 3.0) and np.allclose(res["g2.flange_a.tau"], -2.0)
+
+
+def test_gears_of_equal_ratio_in_parallel_are_reported_not_integrated():
+    cm = _gear_loop(2.0)
+    with pytest.raises(ac.SimulationError) as exc:
+        ac.simulate(cm, 0.1)
+    msg = str(exc.value)
+    assert "not finite" in msg and "g1.flange_a.tau" in msg and "singular" in msg
+
+
+def test_numeric_selection_keeps_the_best_priority_basis_and_detects_dependence():
+    rows = [{0: None, 1: None}, {0: None, 1: None}]
+    # two constraints x0 - x1 and x0 - x1 (+ a third candidate 2 that is absent): rank 1
+    coef = {(0, 0): 1.0, (0, 1): -1.0, (1, 0): 1.0, (1, 1): -1.0}
+    out = _select_numeric([0, 1], [0, 1], rows, priority=lambda v: v, coef=lambda e, v: coef[(e, v)])
+    assert isinstance(out, _RankDeficient) and out.rank == 1
+    # independent rows: the best-priority independent columns are chosen
+    rows = [{0: None, 1: None, 2: None}, {0: None, 2: None}]
+    coef = {(0, 0): 1.0, (0, 1): -1.0, (0, 2): 1.0, (1, 0): 2.0, (1, 2): 2.0}
+    out = _select_numeric([0, 1], [0, 1, 2], rows, priority=lambda v: v, coef=lambda e, v: coef[(e, v)])
+    assert out == [0, 1]                  # column 2 = column 0 in direction, so 0 and 1 span
+    out = _select_numeric([0, 1], [0, 1, 2], rows, priority=lambda v: -v, coef=lambda e, v: coef[(e, v)])
+    assert out == [2, 1]
