@@ -297,6 +297,20 @@ class _FiniteDifferences:
 # the solver
 # ----------------------------------------------------------------------------------------------------------------
 
+def _check_pattern(pattern, n):
+    try:
+        rows, cols = (np.asarray(a) for a in pattern)
+    except (TypeError, ValueError):
+        raise ValueError("jac_pattern must be a pair (rows, cols) of integer arrays") from None
+    if rows.shape != cols.shape or rows.ndim != 1:
+        raise ValueError(f"jac_pattern: rows and cols must be 1-D of equal length, not {rows.shape} and {cols.shape}")
+    if rows.size and (not np.issubdtype(rows.dtype, np.integer) or not np.issubdtype(cols.dtype, np.integer)):
+        raise ValueError("jac_pattern: rows and cols must be integers")
+    if rows.size and (rows.min() < 0 or cols.min() < 0 or rows.max() >= n or cols.max() >= n):
+        raise ValueError(f"jac_pattern: indices must lie in [0, {n})")
+    return rows.astype(np.intp), cols.astype(np.intp)
+
+
 def _check_tolerances(rtol, atol, n):
     if np.any(np.asarray(rtol) < 100 * EPS):
         warnings.warn(f"rtol is below 100 * machine epsilon; using {100 * EPS:.3g}", stacklevel=3)
@@ -306,6 +320,8 @@ def _check_tolerances(rtol, atol, n):
         raise ValueError(f"atol must be a scalar or have shape ({n},), not {atol.shape}")
     if np.any(atol < 0):
         raise ValueError("atol must be non-negative")
+    if np.ndim(rtol) > 0 and np.shape(rtol) != (n,):
+        raise ValueError(f"rtol must be a scalar or have shape ({n},), not {np.shape(rtol)}")
     rtol = float(rtol) if np.ndim(rtol) == 0 else np.asarray(rtol, dtype=float)
     return rtol, atol
 
@@ -316,7 +332,7 @@ class BDF(OdeSolver):
     Parameters
     ----------
     fun, t0, y0, t_bound, max_step, rtol, atol, first_step, vectorized
-        As for `scipy.integrate.BDF` (``vectorized`` is accepted and not used).
+        As for `scipy.integrate.BDF` (a ``vectorized`` fun is called with y of shape (n, 1) in the Newton loop).
     jac : None, array_like, sparse matrix or callable, optional
         d f / d y; a callable returns a dense array or a sparse matrix. None: finite differences.
     jac_sparsity : array_like or sparse matrix, optional
@@ -349,7 +365,8 @@ class BDF(OdeSolver):
             warnings.warn("The following arguments have no effect for the acausal BDF solver: "
                           + ", ".join(f"`{k}`" for k in extraneous), stacklevel=2)
         super().__init__(fun, t0, y0, t_bound, vectorized, support_complex=False)
-        self._raw_fun = fun                   # called directly in the Newton loop (counted there)
+        # called directly in the Newton loop (counted there); a vectorized fun takes y of shape (n, k)
+        self._raw_fun = (lambda t, y: np.asarray(fun(t, y[:, None])).ravel()) if vectorized else fun
         n = self.n
         if not max_step > 0:
             raise ValueError("max_step must be positive")
@@ -364,7 +381,7 @@ class BDF(OdeSolver):
         if jac_values is not None:
             if jac_pattern is None:
                 raise ValueError("jac_values needs jac_pattern=(rows, cols)")
-            pattern = tuple(np.asarray(a, dtype=np.intp) for a in jac_pattern)
+            pattern = _check_pattern(jac_pattern, n)
             self._jac_kind = "values"
             self._jac_callable = jac_values
         elif callable(jac):
@@ -374,7 +391,7 @@ class BDF(OdeSolver):
             self._jac_kind = "constant"
         if self._jac_kind == "fd" and pattern is None:
             if jac_pattern is not None:
-                pattern = tuple(np.asarray(a, dtype=np.intp) for a in jac_pattern)
+                pattern = _check_pattern(jac_pattern, n)
             elif jac_sparsity is not None:
                 S = sparse.coo_matrix(jac_sparsity)
                 pattern = (S.row.astype(np.intp), S.col.astype(np.intp))
@@ -442,7 +459,11 @@ class BDF(OdeSolver):
             h1 = max(1e-6, h0 * 1e-3)
         else:
             h1 = (0.01 / max(d1, d2)) ** 0.5              # order 1: exponent 1 / (order + 1)
-        return min(100 * h0, h1, span, self.max_step)
+        h = min(100 * h0, h1, span, self.max_step)
+        if not np.isfinite(h):
+            raise ValueError("the right-hand side or the error weights are not finite at t0 (a NaN derivative, "
+                             "or atol = 0 for a component that is 0): no starting step size")
+        return h
 
     def _update_jacobian(self, t, y, f=None, first=False):
         if self.n == 0:
@@ -452,6 +473,16 @@ class BDF(OdeSolver):
         if kind == "values":
             self.njev += 1
             vals = np.asarray(self._jac_callable(t, y), dtype=float).ravel()
+            if vals.shape != self._pattern[0].shape:
+                raise ValueError(f"jac_values returned {vals.size} values for a pattern of {self._pattern[0].size}")
+            if not np.isfinite(vals).all():
+                # not finite here (a singular block at this point): differences on the pattern instead
+                if self._fd is None:
+                    self._fd = _FiniteDifferences(self.fun, self.n, self.atol, np.min(self.rtol), self._pattern)
+                vals_fd = self._fd(t, y, self.fun(t, y) if f is None else f)
+                nw.set_values(self._fd.rows, self._fd.cols, vals_fd)
+                self._lu_stale = True
+                return
             nw.set_values(self._pattern[0], self._pattern[1], vals)
         elif kind == "fd":
             if f is None:
@@ -472,6 +503,10 @@ class BDF(OdeSolver):
             else:
                 self.njev += 1
                 J = self._jac_callable(t, y)
+            if not np.isfinite(J.data if sparse.issparse(J) else np.asarray(J, dtype=float)).all():
+                # a Jacobian that is not finite here: forward differences for this evaluation
+                fd = _FiniteDifferences(self.fun, self.n, self.atol, np.min(self.rtol), None)
+                J = fd(t, y, self.fun(t, y) if f is None else f)
             nw.set_matrix(J)
         self._lu_stale = True
 
@@ -493,7 +528,7 @@ class BDF(OdeSolver):
         for k in range(NEWTON_MAXITER):
             self.nfev += 1
             f = fun(t_new, y)
-            if type(f) is not np.ndarray or f.dtype != np.float64:
+            if type(f) is not np.ndarray or f.dtype != np.float64 or f.shape != (n,):
                 f = np.asarray(f, dtype=float).reshape(n)
             dy = solve(c * f - w)
             v = dy * inv_scale
@@ -528,18 +563,17 @@ class BDF(OdeSolver):
         min_step = 10 * abs(np.nextafter(t, direction * np.inf) - t)
         h_abs = self.h_abs
         if h_abs > self.max_step:
-            _rescale_differences(D, order, self.max_step / h_abs)
+            if h_abs > self.max_step * (1.0 + 16 * EPS):      # not just the round-off of t_new - t
+                _rescale_differences(D, order, self.max_step / h_abs)
+                self.n_equal_steps = 0
             h_abs = self.max_step
-            self.n_equal_steps = 0
-            self._lu_stale = True
         elif h_abs < min_step:
             _rescale_differences(D, order, min_step / h_abs)
             h_abs = min_step
             self.n_equal_steps = 0
-            self._lu_stale = True
         rtol, atol = self.rtol, self.atol
         while True:
-            if h_abs < min_step:
+            if not h_abs >= min_step:                 # (also a NaN step size)
                 self.h_abs = h_abs
                 return False, self.TOO_SMALL_STEP
             h = h_abs * direction
@@ -575,8 +609,8 @@ class BDF(OdeSolver):
             inv_scale = 1.0 / (atol + rtol * np.abs(y_new))
             v = d * inv_scale
             err = _ERROR_CONST[order] * np.sqrt(v.dot(v) / n)
-            if err > 1.0:
-                rho = max(MIN_FACTOR, safety * err ** (-1.0 / (order + 1)))
+            if not err <= 1.0:                        # (a NaN error halves the step)
+                rho = max(MIN_FACTOR, safety * err ** (-1.0 / (order + 1))) if err > 1.0 else 0.5
                 h_abs *= rho
                 _rescale_differences(D, order, rho)
                 self.n_equal_steps = 0
@@ -590,7 +624,7 @@ class BDF(OdeSolver):
         self.t = t_new
         self.y = y_new
         self.h_abs = h_abs
-        self._current_jac = False
+        self._current_jac = self._jac_kind == "constant"     # a constant Jacobian never gets better
         D[order + 2] = d - D[order + 1]
         D[order + 1] = d
         for i in range(order, -1, -1):
@@ -614,11 +648,14 @@ class BDF(OdeSolver):
         best = int(np.argmax(factors))
         order += best - 1
         self.order = order
-        rho = min(MAX_FACTOR, safety * factors[best])
+        rho = min(MAX_FACTOR, safety * factors[best], self.max_step / h_abs)
+        if abs(rho - 1.0) <= 16 * EPS:                # held at max_step (up to the round-off of t_new - t)
+            rho = 1.0
         self.h_abs = h_abs * rho
         _rescale_differences(D, order, rho)
         self.n_equal_steps = 0
-        self._lu_stale = True
+        if rho != 1.0 or best != 1:                   # c = h / alpha_order changed (not when held at max_step)
+            self._lu_stale = True
         return True, None
 
     def _dense_output_impl(self):

@@ -582,6 +582,14 @@ def generate(red: ReducedSystem, *, keep_inputs=()) -> NumericModel:
             jac_rows, jac_cols = np.array(rows, dtype=int), np.array(cols, dtype=int)
             # the Jacobian is evaluated once per few steps: not worth LLVM optimisation time
             jac_fun = _lambdify(W_syms, vals, opt=0) if vals else _Zeros()
+        else:
+            # some derivative has no closed form (sign, floor, ...): keep the structure for grouped differences
+            rows, cols = [], []
+            for i, e in enumerate(dx):
+                deps = sorted({state_syms[s_] for s_ in e.free_symbols if s_ in state_syms})
+                rows += [i] * len(deps)
+                cols += deps
+            jac_rows, jac_cols = np.array(rows, dtype=int), np.array(cols, dtype=int)
 
     obs_source, obs_names = _observed_source(red, slots, external, keep, constant, tspecs, rel.map)
     tev = []

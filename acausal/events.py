@@ -38,9 +38,10 @@ def solver_options(method, cm, ev):
     """The solve_ivp method and its Jacobian options for a compiled model.
 
     "BDF" is acausal's own BDF (`acausal.bdf.BDF`: same NDF formulas and step control as scipy's, band/sparse
-    Newton matrices), fed the compiled Jacobian as values on its pattern, or grouped finite differences on
-    that pattern when the model has run-time solved blocks. Other implicit methods get the Jacobian as a
-    matrix (or its sparsity); an `OdeSolver` class passes through and is treated the same way.
+    Newton matrices), fed the compiled Jacobian as values on its pattern (through run-time solved blocks by
+    the implicit function theorem), or grouped finite differences on that pattern when some derivative has
+    no closed form. Other implicit methods get the Jacobian as a matrix (or its sparsity); an `OdeSolver`
+    class passes through and is treated the same way.
     """
     from scipy.integrate import BDF as ScipyBDF, LSODA, Radau
     from .bdf import BDF

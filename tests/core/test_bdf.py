@@ -780,7 +780,7 @@ def test_clutch_hydraulics_takes_the_steps_scipys_bdf_takes():
     cm, t_end, run = _model_run("clutch_hydraulics")
     ours = ac.simulate(cm, t_end, method="BDF", **run)
     theirs = ac.simulate(cm, t_end, method=scipy.integrate.BDF, **run)
-    ref = ac.simulate(cm, t_end, method="Radau", **{**run, "rtol": 1e-9})
+    ref = ac.simulate(cm, t_end, method="Radau", **{**run, "rtol": 1e-8})
     assert abs(ours.stats["nsteps"] - theirs.stats["nsteps"]) <= 0.1 * theirs.stats["nsteps"]
     scale = np.max(np.abs(ref.x), axis=0) + 1e-12
     assert np.max(np.abs(ours.x[-1] - ref.x[-1]) / scale) < 1e-5
@@ -795,3 +795,75 @@ def test_synchroniser_actuation_resting_at_a_stop_does_not_stall_bdf():
     assert [(e.component, e.to_mode) for e in ours.events] == [(e.component, e.to_mode) for e in ref.events]
     scale = np.max(np.abs(ref.x), axis=0) + 1e-12
     assert np.max(np.abs(ours.x[-1] - ref.x[-1]) / scale) < 1e-5
+
+
+# ---------------------------------------------------------------------------------------------------------------
+# Edge cases found in review
+# ---------------------------------------------------------------------------------------------------------------
+
+def test_nan_at_the_start_is_an_error_not_a_hang():
+    t0 = time.perf_counter()
+    with pytest.raises(ValueError, match="not finite at t0"):
+        solve_ivp(lambda t, y: [np.nan, -y[1]], (0, 1), [1.0, 1.0], method=BDF)
+    assert time.perf_counter() - t0 < 5.0
+
+
+def test_max_step_limited_runs_reuse_the_factorisation():
+    lam = np.array([1.0, 10.0, 1e4])
+    sol = solve_ivp(lambda t, y: -lam * (y - np.cos(t)), (0, 1), [1.0, 1.0, 1.0], method=BDF,
+                    jac=lambda t, y: np.diag(-lam), rtol=1e-6, atol=1e-9, max_step=1e-3)
+    assert sol.success and len(sol.t) - 1 >= 1000
+    assert sol.nlu < 0.1 * (len(sol.t) - 1)          # not one factorisation per step (round-off of t)
+    exact_fast = np.cos(1.0)                          # the stiff components sit on cos(t) (up to O(1/lam))
+    assert abs(sol.y[2, -1] - exact_fast) < 1e-3
+
+
+def test_constant_jacobian_is_not_reevaluated_after_newton_failures():
+    mu = 50.0
+    f = lambda t, y: [y[1], mu * (1 - y[0] ** 2) * y[1] - y[0]]
+    J = np.array([[0.0, 1.0], [-1.0, mu]])            # a poor but constant Jacobian
+    ours = solve_ivp(f, (0, 15), [2.0, 0.0], method=BDF, jac=J, rtol=1e-6)
+    theirs = solve_ivp(f, (0, 15), [2.0, 0.0], method=ScipyBDF, jac=J, rtol=1e-6)
+    assert ours.success and ours.njev == 0
+    assert ours.nlu <= 1.05 * theirs.nlu + 5
+
+
+def test_vectorized_fun():
+    f = lambda t, y: np.vstack([-y[0], -10 * y[1]])     # takes (n, k), returns (n, k)
+    sol = solve_ivp(f, (0, 1), [1.0, 1.0], method=BDF, vectorized=True, rtol=1e-8, atol=1e-10)
+    assert sol.success and np.allclose(sol.y[:, -1], [np.exp(-1), np.exp(-10)], rtol=1e-6)
+
+
+def test_bad_jacobian_patterns_and_values_are_clear_errors():
+    f = lambda t, y: -y
+    with pytest.raises(ValueError, match="indices must lie"):
+        solve_ivp(f, (0, 1), np.ones(3), method=BDF, jac_pattern=([0, 1, 5], [0, 1, 2]),
+                  jac_values=lambda t, y: -np.ones(3))
+    with pytest.raises(ValueError, match="equal length"):
+        solve_ivp(f, (0, 1), np.ones(3), method=BDF, jac_pattern=([0, 1], [0, 1, 2]),
+                  jac_values=lambda t, y: -np.ones(3))
+    with pytest.raises(ValueError, match="returned 1 values"):
+        solve_ivp(f, (0, 1), np.ones(3), method=BDF, jac_pattern=([0, 1, 2], [0, 1, 2]),
+                  jac_values=lambda t, y: -np.ones(1))
+
+
+@pytest.mark.parametrize("kind", ["values", "callable"])
+def test_a_jacobian_that_is_not_finite_once_falls_back_to_differences(kind):
+    mu = 100.0
+    f = lambda t, y: [y[1], mu * (1 - y[0] ** 2) * y[1] - y[0]]
+    calls = {"n": 0}
+
+    def dense(t, y):
+        calls["n"] += 1
+        if calls["n"] == 3:
+            return np.full((2, 2), np.nan)
+        return np.array([[0.0, 1.0], [-2 * mu * y[0] * y[1] - 1.0, mu * (1 - y[0] ** 2)]])
+
+    if kind == "values":
+        opts = dict(jac_pattern=([0, 0, 1, 1], [0, 1, 0, 1]), jac_values=lambda t, y: dense(t, y).ravel())
+    else:
+        opts = dict(jac=dense)
+    sol = solve_ivp(f, (0, 200), [2.0, 0.0], method=BDF, rtol=1e-6, **opts)
+    ref = solve_ivp(f, (0, 200), [2.0, 0.0], method="Radau", rtol=1e-10, atol=1e-10)
+    assert sol.success and calls["n"] > 3
+    assert abs(sol.y[0, -1] - ref.y[0, -1]) < 1e-2 * max(1.0, abs(ref.y[0, -1]))
