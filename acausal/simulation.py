@@ -328,24 +328,18 @@ def _blocks_fn(ev, Wm):
 
 
 def _check_finite_start(cm, ev, x, t0):
-    """Every variable must be finite at the start: a division by zero there means equations that are singular
-    at these parameter values (e.g. two rigid couplings that fix the same motion twice), which would
-    otherwise give NaN or infinite results without a word."""
+    """The state derivatives must be finite at the start: a division by zero there means equations that are
+    singular at these parameter values. (Observed variables are checked when the result first computes them,
+    see SimulationResult._observed.)"""
     num = cm.numeric
-    Wm = ev.work_matrix(np.array([t0]), x[None, :], None, np.array([ev.W[1]]))
+    if not num.n_states:
+        return
     with np.errstate(all="ignore"):
-        try:
-            obs = num.observed_function()(Wm, _blocks_fn(ev, Wm))
-        except SimulationError:
-            raise
-        except (ArithmeticError, ValueError, np.linalg.LinAlgError):
-            obs = {}
-        f = ev.full(t0, x)[:num.n_states] if num.n_states else np.zeros(0)
-    bad = [n for n, v in obs.items() if not np.all(np.isfinite(np.asarray(v, dtype=float)))]
-    bad += [f"der({num.state_names[i]})" for i in range(num.n_states) if not np.isfinite(f[i])]
+        f = ev.full(t0, x)[:num.n_states]
+    bad = [f"der({num.state_names[i]})" for i in range(num.n_states) if not np.isfinite(f[i])]
     if bad:
         raise SimulationError(
-            f"Model '{cm.name}' at t = {t0:g} s: {len(bad)} variables are not finite: " + ", ".join(bad[:12])
+            f"Model '{cm.name}' at t = {t0:g} s: {len(bad)} state derivatives are not finite: " + ", ".join(bad[:12])
             + (" ..." if len(bad) > 12 else ""),
             hint="a division by zero in the solved equations: the equations may be singular for these parameter "
                  "values (two rigid couplings fixing the same motion, a zero inertia or stiffness) or at this "

@@ -74,8 +74,9 @@ def test_gears_of_different_ratio_in_parallel_lock_and_split_the_torque():
 
 def test_gears_of_equal_ratio_in_parallel_are_reported_not_integrated():
     cm = _gear_loop(2.0)
+    res = ac.simulate(cm, 0.1)
     with pytest.raises(ac.SimulationError) as exc:
-        ac.simulate(cm, 0.1)
+        res["j1.w"]                        # the results are computed on first access, and checked then
     msg = str(exc.value)
     assert "not finite" in msg and "g1.flange_a.tau" in msg and "singular" in msg
 
