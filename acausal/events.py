@@ -241,6 +241,7 @@ class HybridRunner:
         stops = list(tev) + [t1]
         stop_i = 0
         method, opts = solver_options(self.method, cm, ev)
+        rhs = ev.rhs_function()
         stalls, last_stall_t = 0, None
         while t < t1:
             while stop_i < len(stops) and stops[stop_i] <= t:
@@ -259,7 +260,7 @@ class HybridRunner:
                 te = np.union1d(self.t_eval[(self.t_eval >= t) & (self.t_eval <= seg_end)], [seg_end])
                 counter = _StepCounter()           # with output points, len(sol.t) does not count steps
                 gfuns = gfuns + [counter]
-            sol = solve_ivp(ev, (t, seg_end), x, method=method, rtol=self.rtol, atol=self.atol,
+            sol = solve_ivp(rhs, (t, seg_end), x, method=method, rtol=self.rtol, atol=self.atol,
                             max_step=self.max_step, events=gfuns or None, t_eval=te, **opts)
             nseg += 1
             self.solver_njev += int(getattr(sol, "njev", 0) or 0)
@@ -347,7 +348,7 @@ class HybridRunner:
         if self.progress:
             sys.stderr.write("\n")
         T = np.concatenate(T_out) if T_out else np.array([t0])
-        X = np.vstack(X_out) if X_out else x[None, :]
+        X = (X_out[0] if len(X_out) == 1 else np.vstack(X_out)) if X_out else x[None, :]
         D = np.hstack(D_out) if D_out else d[:, None]
         M = np.concatenate(M_out) if M_out else np.array([t0])
         # drop exact duplicates produced by restarts (keep event duplicates: discrete or time conditions change)

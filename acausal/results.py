@@ -78,7 +78,7 @@ class SimulationResult:
         self.t = np.asarray(t, dtype=float)
         self.x = np.asarray(x, dtype=float)
         self.states = list(compiled.numeric.state_names)
-        self._W = W
+        self._W_src = W                 # the work matrix, or a function that builds it (on first use)
         self.events = EventTable(events)
         self.modes = modes
         self.stats = stats
@@ -89,6 +89,12 @@ class SimulationResult:
         self.params = dict(params or {})
         self._inputs = inputs or {}
         self._discrete = discrete or {}
+
+    @property
+    def _W(self):
+        if callable(self._W_src):
+            self._W_src = self._W_src()
+        return self._W_src
 
     def _observed(self):
         if self._obs is None:

@@ -188,6 +188,23 @@ class RhsEvaluator:
             self.last_full = full.copy()
         return full[:self.n].copy()
 
+    def rhs_function(self):
+        """The right-hand side for the solver: a lean closure when nothing else has to happen per call
+        (compiled LLVM function, no run-time blocks, no inputs, no guards to share the evaluation with)."""
+        if not (self.fast and not self.input_fns and not self.keep_last):
+            return self
+        W, xs, out, n = self.W, self.xs, self.out, self.n
+        fn = self.num.final.unsafe_real
+        ev = self
+
+        def rhs(t, x):
+            ev.nfev += 1
+            W[0] = t
+            W[xs] = x
+            fn(W, out)
+            return out[:n].copy()
+        return rhs
+
     def jac_values(self, t, x):
         """The compiled Jacobian's values on its pattern (num.jac_rows, num.jac_cols)."""
         self.njev += 1
@@ -379,7 +396,7 @@ def simulate(cm, t_end: float, *, t_start: float = 0.0, x0: dict | None = None, 
                           progress=progress)
     out = runner.run(t_start, t_end, x)
     T, X, Drows = out.t, out.x, out.discrete
-    Wm = ev.work_matrix(T, X, Drows, out.t_mid)
+    Wm = lambda: ev.work_matrix(T, X, Drows, out.t_mid)    # built when observed values are first needed
     stats = {"nfev": ev.nfev, "njev": max(ev.njev, runner.solver_njev), "nlu": runner.solver_nlu,
              "nsteps": out.nsteps, "n_events": len(out.events),
              "n_segments": out.n_segments,
