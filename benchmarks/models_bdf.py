@@ -1,0 +1,84 @@
+"""Benchmark: acausal's BDF against scipy's BDF (and Radau) on every bundled model.
+
+    python benchmarks/models_bdf.py [--repeat 2] [--only NAME ...]
+
+For each model of `acausal.models` with a RUN dictionary, the compiled model is simulated with its own
+tolerances and step limit by
+
+* ``method="BDF"``: acausal's solver (`acausal.bdf.BDF`),
+* ``method=scipy.integrate.BDF``: scipy's, on the same compiled model and Jacobian,
+* ``method="Radau"``,
+
+and the table gives wall time (best of --repeat), steps, rhs calls, Jacobian evaluations, LU factorisations,
+events, and the end-state error against a Radau run at a 1000x tighter rtol (max over states of
+|x - x_ref| / max|x_ref|). A failed run is shown with its error message.
+"""
+
+from __future__ import annotations
+
+import argparse
+import importlib
+import pkgutil
+import time
+
+import numpy as np
+from scipy.integrate import BDF as ScipyBDF
+
+import acausal as ac
+import acausal.models as models
+
+
+def model_modules(only=None):
+    for m in pkgutil.walk_packages(models.__path__, "acausal.models."):
+        if m.ispkg or ".params" in m.name:
+            continue
+        short = m.name.split(".", 2)[-1]
+        if only and short not in only:
+            continue
+        mod = importlib.import_module(m.name)
+        if hasattr(mod, "model") and hasattr(mod, "RUN"):
+            yield short, mod
+
+
+def run(cm, t_end, opts, method, repeat):
+    best, res = np.inf, None
+    for _ in range(repeat):
+        t0 = time.perf_counter()
+        res = ac.simulate(cm, t_end, method=method, **opts)
+        best = min(best, time.perf_counter() - t0)
+    return best, res
+
+
+def main(argv=None):
+    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap.add_argument("--repeat", type=int, default=2)
+    ap.add_argument("--only", nargs="*", default=None)
+    args = ap.parse_args(argv)
+    head = f"{'model':30s} {'method':7s} {'time [s]':>9s} {'steps':>7s} {'nfev':>7s} {'njev':>5s} {'nlu':>6s} " \
+           f"{'events':>6s} {'end error':>10s}"
+    print(head)
+    print("-" * len(head))
+    for name, mod in model_modules(args.only):
+        cm = ac.compile_model(mod.model())
+        spec = dict(mod.RUN)
+        t_end = spec.pop("t_end")
+        opts = {k: v for k, v in spec.items() if k in ("rtol", "atol", "max_step", "x0", "params", "inputs")}
+        rtol = opts.get("rtol", 1e-6)
+        ref = ac.simulate(cm, t_end, method="Radau", **{**opts, "rtol": rtol * 1e-3,
+                                                        "atol": None if opts.get("atol") is None
+                                                        else np.asarray(opts["atol"]) * 1e-3})
+        scale = np.max(np.abs(ref.x), axis=0) + 1e-300
+        for label, method in (("acausal", "BDF"), ("scipy", ScipyBDF), ("Radau", "Radau")):
+            try:
+                t, res = run(cm, t_end, opts, method, args.repeat)
+            except ac.SimulationError as exc:
+                print(f"{name:30s} {label:7s} failed: {str(exc).splitlines()[0][:90]}")
+                continue
+            st = res.stats
+            err = float(np.max(np.abs(res.x[-1] - ref.x[-1]) / scale)) if len(scale) else 0.0
+            print(f"{name:30s} {label:7s} {t:9.3f} {st['nsteps']:7d} {st['nfev']:7d} {st['njev']:5d} "
+                  f"{st.get('nlu', 0):6d} {st['n_events']:6d} {err:10.1e}")
+
+
+if __name__ == "__main__":
+    main()
