@@ -1,0 +1,23 @@
+"""The benchmark scripts run, and their like-for-like claim holds on a small case: acausal's BDF takes the
+steps scipy's BDF takes on the same compiled model."""
+
+import importlib.util
+from pathlib import Path
+
+ROOT = Path(__file__).resolve().parents[1]
+
+
+def _load(name):
+    spec = importlib.util.spec_from_file_location(name, ROOT / "benchmarks" / f"{name}.py")
+    mod = importlib.util.module_from_spec(spec)
+    spec.loader.exec_module(mod)
+    return mod
+
+
+def test_models_bdf_script_on_msl_first(capsys):
+    _load("models_bdf").main(["--only", "msl.first", "--repeat", "1"])
+    rows = [line.split() for line in capsys.readouterr().out.splitlines() if line.startswith("msl.first")]
+    assert [r[1] for r in rows] == ["acausal", "scipy", "Radau"]
+    steps = {r[1]: int(r[3]) for r in rows}
+    assert abs(steps["acausal"] - steps["scipy"]) <= 0.02 * steps["scipy"]
+    assert all(float(r[-1]) < 1e-4 for r in rows)            # end-state error against the tight Radau run
