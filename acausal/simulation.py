@@ -258,7 +258,14 @@ def initial_state(cm, ev: RhsEvaluator, x0: dict | None, t0: float) -> np.ndarra
     known_names = set(num.obs_names)
     problems = []
     for k, v in x0.items():
-        if k in num.param_names or k in cm.runtime.dependent_parameters:
+        try:
+            v = float(v)
+        except (TypeError, ValueError):
+            problems.append(f"{k} = {v!r} is not a number")
+            continue
+        if not math.isfinite(v):
+            problems.append(f"{k} = {v!r} is not finite")
+        elif k in num.param_names or k in cm.runtime.dependent_parameters:
             problems.append(f"{k} is a parameter, not a variable: set it with params={{{k!r}: ...}}")
         elif k in index:
             direct[k] = float(v)
@@ -344,6 +351,45 @@ def _blocks_fn(ev, Wm):
     return blocks
 
 
+_METHODS = ("RK23", "RK45", "DOP853", "Radau", "BDF", "LSODA")
+
+
+def _check_solver_options(cm, t0, t1, method, rtol, atol, max_step, t_eval, n_points):
+    """Solver options checked before anything runs, with the accepted values in the message."""
+    from scipy.integrate import OdeSolver
+    problems = []
+    if isinstance(method, str):
+        if method not in _METHODS:
+            lower = {m.lower(): m for m in _METHODS}
+            close = [lower[c] for c in difflib.get_close_matches(method.lower(), list(lower), n=1, cutoff=0.0)]
+            problems.append(f"method {method!r} is not one of {', '.join(_METHODS)} (did you mean {close[0]!r}?)")
+    elif not (isinstance(method, type) and issubclass(method, OdeSolver)):
+        problems.append(f"method must be a solve_ivp method name or an OdeSolver class, not {method!r}")
+    r = np.asarray(rtol, dtype=float) if np.ndim(rtol) == 0 else None
+    if r is None or not np.isfinite(r) or r <= 0:
+        problems.append(f"rtol = {rtol!r} must be a positive number")
+    n = cm.numeric.n_states
+    if atol is not None:
+        try:
+            a = np.asarray(atol, dtype=float)
+        except (TypeError, ValueError):
+            a = None
+        if a is None or (a.ndim and a.shape != (n,)) or not np.all(np.isfinite(a)) or np.any(a < 0):
+            problems.append(f"atol must be a non-negative number or one per state ({n}: "
+                            f"{', '.join(cm.numeric.state_names[:4])}{', ...' if n > 4 else ''})")
+    if not (max_step > 0):
+        problems.append(f"max_step = {max_step!r} must be positive")
+    if t_eval is not None:
+        te = np.asarray(t_eval, dtype=float)
+        if te.ndim != 1 or np.any(te < t0) or np.any(te > t1) or np.any(np.diff(te) <= 0):
+            problems.append(f"t_eval must be increasing times within [t_start, t_end] = [{t0:g}, {t1:g}]")
+    if n_points is not None and not (int(n_points) >= 2):
+        problems.append(f"n_points = {n_points!r} must be at least 2")
+    if problems:
+        raise ModelError(f"Invalid simulation options for model '{cm.name}'", problems=problems,
+                         hint="see help(acausal.simulate)")
+
+
 def _check_finite_start(cm, ev, x, t0):
     """The state derivatives must be finite at the start: a division by zero there means equations that are
     singular at these parameter values. (Observed variables are checked when the result first computes them,
@@ -373,6 +419,7 @@ def simulate(cm, t_end: float, *, t_start: float = 0.0, x0: dict | None = None, 
     wall0 = _time.perf_counter()
     if not (t_end > t_start):
         raise ModelError(f"t_end = {t_end} must be greater than t_start = {t_start}")
+    _check_solver_options(cm, t_start, t_end, method, rtol, atol, max_step, t_eval, n_points)
     p = parameter_vector(cm, params)
     input_fns = _input_functions(cm, inputs)
     num = cm.numeric

@@ -433,3 +433,27 @@ def test_unknown_result_name(grounded):
     res = ac.simulate(grounded, 0.1)
     with pytest.raises(KeyError, match="body.omega"):
         res["body.omega"]
+
+
+@pytest.mark.parametrize("kw, text", [
+    (dict(method="bdf"), "did you mean 'BDF'"),
+    (dict(method=42), "OdeSolver class"),
+    (dict(rtol=-1e-6), "rtol = -1e-06 must be a positive number"),
+    (dict(atol=[1e-6, 1e-6, 1e-6]), "one per state (2: s.phi_rel, s.w_rel)"),
+    (dict(max_step=0.0), "max_step = 0.0 must be positive"),
+    (dict(t_eval=[0.0, 2.0]), "within [t_start, t_end] = [0, 1]"),
+    (dict(n_points=1), "n_points = 1 must be at least 2"),
+    (dict(x0={"j.w": "fast"}), "j.w = 'fast' is not a number"),
+    (dict(x0={"j.w": float("nan")}), "j.w = nan is not finite"),
+])
+def test_bad_simulation_options_are_model_errors_naming_the_option(kw, text):
+    from acausal.library.rotational import Fixed, Inertia, SpringDamper
+    m = ac.Model("m")
+    j = m.add(Inertia("j", J=1.0))
+    s = m.add(SpringDamper("s", c=10.0, d=1.0))
+    g = m.add(Fixed("g"))
+    m.connect(j.flange_b, s.flange_a)
+    m.connect(s.flange_b, g.flange)
+    with pytest.raises(ModelError) as exc:
+        ac.simulate(ac.compile_model(m), 1.0, **kw)
+    assert text in str(exc.value)
