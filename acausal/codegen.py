@@ -36,8 +36,12 @@ class NumpyFunction:
         lines = ["def f(W):", "    W = np.asarray(W, dtype=float)"]
         for k, (sym, e) in enumerate(reps):
             names[sym.name] = f"_c{k}"
-            lines.append(f"    _c{k} = {pr(e)}")
-        lines.append("    return np.stack(np.broadcast_arrays(" + ", ".join(pr(e) for e in reduced)
+            code = pr(e)
+            lines.extend(pr.take_pre())
+            lines.append(f"    _c{k} = {code}")
+        outs = [pr(e) for e in reduced]
+        lines.extend(pr.take_pre())
+        lines.append("    return np.stack(np.broadcast_arrays(" + ", ".join(outs)
                      + ", W[..., 0]), axis=-1)[..., :-1]")
         self.source = "\n".join(lines) + "\n"
         self._f = None
@@ -193,12 +197,44 @@ _FUNCS = {"sin": "np.sin", "cos": "np.cos", "tan": "np.tan", "exp": "np.exp", "l
 
 
 class NumpyPrinter:
-    """Prints symengine expressions as numpy source over identifiers given by `names`."""
+    """Prints symengine expressions as numpy source over identifiers given by `names`.
+
+    Python's parser refuses more than ~200 nested parentheses, and a long rigid gear train gives deeper
+    expressions than that: subexpressions nested deeper than HOIST_DEPTH are printed into temporaries, whose
+    assignments collect in `pre` (the caller writes them before the statement that uses the expression)."""
+
+    HOIST_DEPTH = 40
 
     def __init__(self, names: dict):
         self.names = names
+        self.pre: list = []
+        self._depth = 0
+        self._n_hoisted = 0
 
     def __call__(self, e) -> str:
+        self._depth += 1
+        try:
+            if self._depth > self.HOIST_DEPTH and e.args and not isinstance(e, se.Symbol):
+                saved, self._depth = self._depth, 0
+                try:
+                    code = self._print(e)
+                finally:
+                    self._depth = saved
+                name = f"_h{self._n_hoisted}"
+                self._n_hoisted += 1
+                self.pre.append(f"{name} = {code}")
+                return name
+            return self._print(e)
+        finally:
+            self._depth -= 1
+
+    def take_pre(self, indent="    ") -> list:
+        """The temporaries printed since the last call, as source lines."""
+        out = [indent + line for line in self.pre]
+        self.pre = []
+        return out
+
+    def _print(self, e) -> str:
         p = self
         if isinstance(e, se.Symbol):
             return self.names[e.name]
@@ -620,10 +656,18 @@ def _observed_source(red: ReducedSystem, slots, external, keep, constant, tspecs
             ident[n] = f"v{len(ident)}"
         return ident[n]
 
-    lines = ["def observed(W, numeric_blocks=None):", "    out = {}"]
+    _pr = NumpyPrinter(_Names(name_of))
+
+    class _Lines(list):
+        """Source lines; the temporaries a statement's expression needed go in just before it."""
+
+        def append(self, line):
+            self.extend(_pr.take_pre())
+            super().append(line)
+
+    lines = _Lines(["def observed(W, numeric_blocks=None):", "    out = {}"])
     for i, n in enumerate(slots):
         lines.append(f"    {name_of(n)} = W[{i}]")
-    _pr = NumpyPrinter(_Names(name_of))
 
     def pr(e):
         e = segment_time(e, constant, tspecs)
