@@ -145,13 +145,23 @@ def pantelides(inc: Incidence, max_differentiations: int = 50) -> PantelidesResu
 def _select(g_eqs, z_vars, rows, priority, coef=None) -> list:
     """Choose len(g_eqs) variables of z_vars whose Jacobian columns are independent, best priority first.
 
-    With generic coefficient values (`coef(e, v)`), independence is numerical (greedy over the linear matroid
-    of the columns, which keeps the best-priority basis); without them, structural (greedy augmenting paths
-    over the transversal matroid)."""
-    if coef is not None and len(g_eqs) <= 400:
-        chosen = _select_numeric(g_eqs, z_vars, rows, priority, coef)
-        if chosen is not None:
-            return chosen
+    First structurally (greedy augmenting paths over the transversal matroid). With generic coefficient
+    values (`coef(e, v)`) the choice is then checked numerically with a sparse LU of the chosen square block;
+    only if that block is singular is the choice redone numerically (greedy over the linear matroid of the
+    columns, which keeps the best-priority basis). When the structural choice is numerically independent the
+    two greedy choices are the same, so the check costs one sparse LU per level."""
+    chosen = _select_structural(g_eqs, z_vars, rows, priority)
+    if coef is None or _independent(g_eqs, chosen, rows, coef):
+        return chosen
+    if len(g_eqs) > 4000:
+        raise StructurallySingularError(
+            f"State selection: the {len(g_eqs)} differentiated constraints of one level are dependent in the "
+            "states chosen by structure, and the level is too large to choose again numerically",
+            hint="compliant elements in parallel are the usual cause: merge them into one component")
+    return _select_numeric(g_eqs, z_vars, rows, priority, coef)
+
+
+def _select_structural(g_eqs, z_vars, rows, priority) -> list:
     gset = set(g_eqs)
     zset = set(z_vars)
     adjv = {v: [] for v in z_vars}
@@ -173,36 +183,74 @@ def _select(g_eqs, z_vars, rows, priority, coef=None) -> list:
     return chosen
 
 
-def _select_numeric(g_eqs, z_vars, rows, priority, coef):
-    """Greedy choice of independent columns of the generic Jacobian d g / d z; None if a value is missing."""
+def _generic_entry(e, v, coef):
+    """The generic value of entry (e, v); a pseudo-random non-zero one when it has no finite value there
+    (a coefficient such as 1/sqrt(1 - u^2) at a point where u > 1): structurally non-zero, still generic."""
+    c = coef(e, v)
+    if c is None:
+        c = 0.6 + ((e * 7919 + v * 104729) % 1000003) / 1000003.0
+    return c
+
+
+def _independent(g_eqs, chosen, rows, coef) -> bool:
+    """Whether the square block d g / d chosen is non-singular at the generic point (sparse LU)."""
     import numpy as np
+    from scipy import sparse
+    from scipy.sparse.linalg import splu
+    col = {v: j for j, v in enumerate(chosen)}
+    r, c, x = [], [], []
+    for i, e in enumerate(g_eqs):
+        for v in rows[e]:
+            j = col.get(v)
+            if j is not None:
+                val = _generic_entry(e, v, coef)
+                if val != 0.0:
+                    r.append(i)
+                    c.append(j)
+                    x.append(val)
+    m = len(g_eqs)
+    A = sparse.csc_matrix((x, (r, c)), shape=(m, m))
+    norms = np.sqrt(np.asarray(A.multiply(A).sum(axis=0)).ravel())
+    if np.any(norms == 0.0):
+        return False
+    A = A @ sparse.diags(1.0 / norms)
+    try:
+        lu = splu(A.tocsc(), permc_spec="COLAMD")
+    except RuntimeError:                         # exactly singular
+        return False
+    d = np.abs(lu.U.diagonal())
+    return bool(d.min() > 1e-9 * max(1.0, d.max()))
+
+
+def _select_numeric(g_eqs, z_vars, rows, priority, coef):
+    """Greedy choice of independent columns of the generic Jacobian d g / d z."""
+    import numpy as np
+    m = len(g_eqs)
     ei = {e: i for i, e in enumerate(g_eqs)}
     zset = set(z_vars)
-    cols = {v: np.zeros(len(g_eqs)) for v in z_vars}
+    cols = {v: np.zeros(m) for v in z_vars}
     for e in g_eqs:
         for v in rows[e]:
             if v in zset:
-                c = coef(e, v)
-                if c is None:
-                    return None
-                cols[v][ei[e]] = c
-    basis, chosen = [], []
+                cols[v][ei[e]] = _generic_entry(e, v, coef)
+    Q = np.zeros((m, m))                      # orthonormal basis of the chosen columns
+    chosen = []
     for v in sorted(z_vars, key=priority):
         col = cols[v]
         size = float(np.linalg.norm(col))
         if size == 0.0:
             continue
         r = col / size
+        k = len(chosen)
         for _ in range(2):                       # Gram-Schmidt, repeated for orthogonality
-            for q in basis:
-                r = r - (q @ r) * q
+            r = r - Q[:, :k] @ (Q[:, :k].T @ r)
         nrm = float(np.linalg.norm(r))
         if nrm > 1e-8:
-            basis.append(r / nrm)
+            Q[:, k] = r / nrm
             chosen.append(v)
-            if len(chosen) == len(g_eqs):
+            if len(chosen) == m:
                 return chosen
-    return _RankDeficient(len(chosen), len(g_eqs))
+    return _RankDeficient(len(chosen), m)
 
 
 class _RankDeficient(list):

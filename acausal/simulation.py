@@ -427,7 +427,15 @@ def simulate(cm, t_end: float, *, t_start: float = 0.0, x0: dict | None = None, 
     ev = RhsEvaluator(cm, p, input_fns, d0)
     tev0 = time_event_times(cm, p, t_start, t_end)
     ev.W[1] = 0.5 * (t_start + (tev0[0] if tev0 else t_end))
-    x = initial_state(cm, ev, x0, t_start)
+    try:
+        with np.errstate(all="ignore"):
+            x = initial_state(cm, ev, x0, t_start)
+    except np.linalg.LinAlgError as exc:
+        raise SimulationError(
+            f"Model '{cm.name}': the initial values could not be solved for ({exc})",
+            hint="the equations may be singular for these parameter values (e.g. a gear of ratio 1 in parallel "
+                 "with a compliant element, two rigid couplings fixing the same motion) or for these x0",
+            t=t_start) from None
     _check_finite_start(cm, ev, x, t_start)
     if atol is None:
         atol = rtol * np.asarray(cm.runtime.state_nominal, dtype=float) if num.n_states else rtol

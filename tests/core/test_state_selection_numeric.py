@@ -94,3 +94,37 @@ def test_numeric_selection_keeps_the_best_priority_basis_and_detects_dependence(
     assert out == [0, 1]                  # column 2 = column 0 in direction, so 0 and 1 span
     out = _select_numeric([0, 1], [0, 1, 2], rows, priority=lambda v: -v, coef=lambda e, v: coef[(e, v)])
     assert out == [2, 1]
+
+
+def test_parallel_pair_at_the_end_of_a_long_chain():
+    """A level of 400+ constraints (140 compliant elements): the structural choice is checked with a sparse
+    LU and redone numerically, as for small models."""
+    n = 140
+    m = ac.Model("chain_par")
+    src = m.add(Torque("src", tau=1.0))
+    js = [m.add(Inertia(f"j{k}", J=0.01)) for k in range(n + 2)]
+    sds = [m.add(SpringDamper(f"sd{k}", c=1e4, d=1.0)) for k in range(n)]
+    m.connect(src.flange, js[0].flange_a)
+    for k in range(n):
+        m.connect(js[k].flange_b, sds[k].flange_a)
+        m.connect(sds[k].flange_b, js[k + 1].flange_a)
+    pa = m.add(SpringDamper("pa", c=100.0, d=1.0))
+    pb = m.add(SpringDamper("pb", c=50.0, d=2.0))
+    m.connect(js[n].flange_b, pa.flange_a, pb.flange_a)
+    m.connect(pa.flange_b, pb.flange_b, js[n + 1].flange_a)
+    cm = ac.compile_model(m, cache=False)
+    assert sum(s.startswith(("pa.", "pb.")) for s in cm.state_names) == 2
+    res = ac.simulate(cm, 0.01)
+    assert np.allclose(res["pa.phi_rel"], res["pb.phi_rel"], atol=1e-14)
+
+
+def test_entries_without_a_finite_generic_value_count_as_generic_nonzeros():
+    from acausal.index_reduction import _independent
+    rows = [{0: None, 1: None}, {0: None, 1: None}]
+    vals = {(0, 0): 1.0, (0, 1): None, (1, 0): 1.0, (1, 1): -1.0}     # None: e.g. sqrt of a negative there
+    coef = lambda e, v: vals[(e, v)]
+    out = _select_numeric([0, 1], [0, 1], rows, priority=lambda v: v, coef=coef)
+    assert out == [0, 1]
+    assert _independent([0, 1], [0, 1], rows, coef)
+    dep = {(0, 0): 1.0, (0, 1): -1.0, (1, 0): 2.0, (1, 1): -2.0}
+    assert not _independent([0, 1], [0, 1], rows, lambda e, v: dep[(e, v)])
