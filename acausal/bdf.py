@@ -475,24 +475,13 @@ class BDF(OdeSolver):
             vals = np.asarray(self._jac_callable(t, y), dtype=float).ravel()
             if vals.shape != self._pattern[0].shape:
                 raise ValueError(f"jac_values returned {vals.size} values for a pattern of {self._pattern[0].size}")
-            if not np.isfinite(vals).all():
-                # not finite here (a singular block at this point): differences on the pattern instead
-                if self._fd is None:
-                    self._fd = _FiniteDifferences(self.fun, self.n, self.atol, np.min(self.rtol), self._pattern)
-                vals_fd = self._fd(t, y, self.fun(t, y) if f is None else f)
-                nw.set_values(self._fd.rows, self._fd.cols, vals_fd)
-                self._lu_stale = True
-                return
-            nw.set_values(self._pattern[0], self._pattern[1], vals)
+            if np.isfinite(vals).all():
+                nw.set_values(self._pattern[0], self._pattern[1], vals)
+            else:                         # not finite here (a singular block): differences on the pattern
+                self._set_differences(t, y, f, self._pattern)
         elif kind == "fd":
-            if f is None:
-                f = self.fun(t, y)
             self.njev += 1
-            J = self._fd(t, y, f)
-            if self._fd.rows is None:
-                nw.set_matrix(J)
-            else:
-                nw.set_values(self._fd.rows, self._fd.cols, J)
+            self._set_differences(t, y, f, None)
         elif kind == "constant":
             if first:
                 nw.set_matrix(self._const_jac)
@@ -503,12 +492,21 @@ class BDF(OdeSolver):
             else:
                 self.njev += 1
                 J = self._jac_callable(t, y)
-            if not np.isfinite(J.data if sparse.issparse(J) else np.asarray(J, dtype=float)).all():
-                # a Jacobian that is not finite here: forward differences for this evaluation
-                fd = _FiniteDifferences(self.fun, self.n, self.atol, np.min(self.rtol), None)
-                J = fd(t, y, self.fun(t, y) if f is None else f)
-            nw.set_matrix(J)
+            if np.isfinite(J.data if sparse.issparse(J) else np.asarray(J, dtype=float)).all():
+                nw.set_matrix(J)
+            else:                         # not finite here: forward differences instead
+                self._set_differences(t, y, f, None)
         self._lu_stale = True
+
+    def _set_differences(self, t, y, f, pattern):
+        """Finite differences into the Newton matrix (the differencer is built on first use)."""
+        if self._fd is None:
+            self._fd = _FiniteDifferences(self.fun, self.n, self.atol, np.min(self.rtol), pattern)
+        J = self._fd(t, y, self.fun(t, y) if f is None else f)
+        if self._fd.rows is None:
+            self._newton.set_matrix(J)
+        else:
+            self._newton.set_values(self._fd.rows, self._fd.cols, J)
 
     def _factor(self, c):
         self.nlu += 1

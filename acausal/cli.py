@@ -136,6 +136,11 @@ def _simulate_kwargs(run: dict, where: str) -> dict:
     return sim
 
 
+def simulate_kwargs(mod) -> dict:
+    """The keyword arguments of simulate() that the module's RUN gives (t_end included; plot/modal left out)."""
+    return _simulate_kwargs(run_settings(mod), mod.__name__)
+
+
 def _progress(flag) -> bool:
     return sys.stderr.isatty() if flag is None else bool(flag)
 

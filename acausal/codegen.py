@@ -772,9 +772,22 @@ def _stage_jacobian(specs, dx, states, z_names, W_syms, rows, cols):
     zsym = {se.Symbol(z): j for j, z in enumerate(z_names)}
     exprs = []
 
-    def add(e):
-        exprs.append(e)
-        return len(exprs) - 1
+    def partials(rows_, places):
+        """(flat positions, indices into exprs) of the non-zero d row / d sym; `places` maps a symbol to
+        (target, stride, column). False when a derivative has no closed form."""
+        for i, e in enumerate(rows_):
+            for sym in e.free_symbols:
+                for target, stride, cols_ in places:
+                    if sym in cols_:
+                        d = safe_diff(e, sym)
+                        if d is None:
+                            return False
+                        if d != 0:
+                            target[0].append(i * stride + cols_[sym])
+                            target[1].append(len(exprs))
+                            exprs.append(d)
+                        break
+        return True
 
     blocks = []
     for kind, it, ex in specs:
@@ -787,39 +800,13 @@ def _stage_jacobian(specs, dx, states, z_names, W_syms, rows, cols):
             g = list(ex)
         own = {z: j for j, z in enumerate(zs)}
         gz, gx, gzz = ([], []), ([], []), ([], [])
-        for i, gi in enumerate(g):
-            for sym in gi.free_symbols:
-                if sym in own:
-                    target, pos = gz, i * m + own[sym]
-                elif sym in xsym:
-                    target, pos = gx, i * n + xsym[sym]
-                elif sym in zsym:
-                    target, pos = gzz, i * n_z + zsym[sym]
-                else:
-                    continue
-                d = safe_diff(gi, sym)
-                if d is None:
-                    return None
-                if d != 0:
-                    target[0].append(pos)
-                    target[1].append(add(d))
+        if not partials(g, [(gz, m, own), (gx, n, xsym), (gzz, n_z, zsym)]):
+            return None
         zr = np.array([zsym[z] for z in zs], dtype=int)
         blocks.append((zr, m) + tuple((np.array(p, dtype=int), np.array(q, dtype=int)) for p, q in (gz, gx, gzz)))
     fx, fz = ([], []), ([], [])
-    for i, e in enumerate(dx):
-        for sym in e.free_symbols:
-            if sym in xsym:
-                target, pos = fx, i * n + xsym[sym]
-            elif sym in zsym:
-                target, pos = fz, i * n_z + zsym[sym]
-            else:
-                continue
-            d = safe_diff(e, sym)
-            if d is None:
-                return None
-            if d != 0:
-                target[0].append(pos)
-                target[1].append(add(d))
+    if not partials(dx, [(fx, n, xsym), (fz, n_z, zsym)]):
+        return None
     arr = lambda pq: (np.array(pq[0], dtype=int), np.array(pq[1], dtype=int))
     # evaluated once per few steps: not worth LLVM optimisation time
     return StageJacobian(_lambdify(W_syms, exprs, opt=0), blocks, arr(fx), arr(fz), n, n_z, rows, cols)

@@ -46,6 +46,11 @@ class StructurallySingularError(ModelError):
     """Equations and unknowns balance in number, but not in structure."""
 
 
+SINGULAR_HINT = ("the equations may be singular for these parameter values (two rigid couplings fixing the "
+                 "same motion, a gear of ratio 1 in parallel with a compliant element, a zero inertia or "
+                 "stiffness) or at this initial state")
+
+
 class SimulationError(RuntimeError):
     """The numerical solution failed: the message gives the time and the offending states."""
 

@@ -103,13 +103,11 @@ class SimulationResult:
             bad = [n for n, v in obs.items() if np.ndim(v) and len(v) and not np.isfinite(v[0])
                    or np.ndim(v) == 0 and not np.isfinite(v)]
             if bad and len(self.t):
-                from .errors import SimulationError
+                from .errors import SINGULAR_HINT, SimulationError
                 raise SimulationError(
                     f"Model '{self._compiled.name}' at t = {self.t[0]:g} s: {len(bad)} variables are not finite: "
                     + ", ".join(bad[:12]) + (" ..." if len(bad) > 12 else ""),
-                    hint="a division by zero in the solved equations: the equations may be singular for these "
-                         "parameter values (two rigid couplings fixing the same motion, a zero inertia or "
-                         "stiffness) or at this initial state", t=float(self.t[0]))
+                    hint="a division by zero in the solved equations: " + SINGULAR_HINT, t=float(self.t[0]))
             self._obs = obs
         return self._obs
 

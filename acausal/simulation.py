@@ -13,7 +13,7 @@ import time as _time
 
 import numpy as np
 
-from .errors import ModelError, ParameterError, SimulationError
+from .errors import SINGULAR_HINT, ModelError, ParameterError, SimulationError
 from .results import SimulationResult
 
 
@@ -404,9 +404,7 @@ def _check_finite_start(cm, ev, x, t0):
         raise SimulationError(
             f"Model '{cm.name}' at t = {t0:g} s: {len(bad)} state derivatives are not finite: " + ", ".join(bad[:12])
             + (" ..." if len(bad) > 12 else ""),
-            hint="a division by zero in the solved equations: the equations may be singular for these parameter "
-                 "values (two rigid couplings fixing the same motion, a zero inertia or stiffness) or at this "
-                 "initial state", t=t0)
+            hint="a division by zero in the solved equations: " + SINGULAR_HINT, t=t0)
 
 
 def simulate(cm, t_end: float, *, t_start: float = 0.0, x0: dict | None = None, params: dict | None = None,
@@ -433,9 +431,7 @@ def simulate(cm, t_end: float, *, t_start: float = 0.0, x0: dict | None = None, 
     except np.linalg.LinAlgError as exc:
         raise SimulationError(
             f"Model '{cm.name}': the initial values could not be solved for ({exc})",
-            hint="the equations may be singular for these parameter values (e.g. a gear of ratio 1 in parallel "
-                 "with a compliant element, two rigid couplings fixing the same motion) or for these x0",
-            t=t_start) from None
+            hint=SINGULAR_HINT, t=t_start) from None
     _check_finite_start(cm, ev, x, t_start)
     if atol is None:
         atol = rtol * np.asarray(cm.runtime.state_nominal, dtype=float) if num.n_states else rtol

@@ -26,6 +26,7 @@ from scipy.integrate import BDF as ScipyBDF
 
 import acausal as ac
 import acausal.models as models
+from acausal.cli import simulate_kwargs
 
 
 def model_modules(only=None):
@@ -60,9 +61,9 @@ def main(argv=None):
     print("-" * len(head))
     for name, mod in model_modules(args.only):
         cm = ac.compile_model(mod.model())
-        spec = dict(mod.RUN)
-        t_end = spec.pop("t_end")
-        opts = {k: v for k, v in spec.items() if k in ("rtol", "atol", "max_step", "x0", "params", "inputs")}
+        opts = simulate_kwargs(mod)
+        t_end = opts.pop("t_end")
+        opts.pop("method", None)                  # each solver in turn
         rtol = opts.get("rtol", 1e-6)
         ref = ac.simulate(cm, t_end, method="Radau", **{**opts, "rtol": rtol * 1e-3,
                                                         "atol": None if opts.get("atol") is None

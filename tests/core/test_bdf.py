@@ -768,11 +768,12 @@ def test_simulate_with_scipy_bdf_class(compiled_chain, chain_reference, bdf_step
 
 def _model_run(name):
     import importlib
+    from acausal.cli import simulate_kwargs
     mod = importlib.import_module(f"acausal.models.{name}")
     cm = ac.compile_model(mod.model())
-    run = dict(mod.RUN)
+    run = simulate_kwargs(mod)
     t_end = run.pop("t_end")
-    run = {k: v for k, v in run.items() if k in ("rtol", "atol", "max_step", "x0")}
+    run.pop("method", None)                       # the tests choose the method
     return cm, t_end, run
 
 

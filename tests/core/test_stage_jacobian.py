@@ -20,10 +20,10 @@ def _models():
 
 
 def _run(mod):
+    from acausal.cli import simulate_kwargs
     cm = ac.compile_model(mod.model())
-    run = dict(getattr(mod, "RUN", {}))
-    t_end = run.pop("t_end", 1.0)
-    run = {k: v for k, v in run.items() if k in ("rtol", "atol", "max_step", "x0", "params", "inputs", "method")}
+    run = simulate_kwargs(mod)
+    t_end = run.pop("t_end")
     return cm, ac.simulate(cm, t_end, **run), t_end, run
 
 
