@@ -723,6 +723,7 @@ class HybridRunner:
                 g.terminal = True
                 g.direction = 1.0
                 g.h, g.j = hi, j
+                g.slot, g.v0, g.zero = k, v0, -1e-300
                 funs.append(g)
         for k in range(self.n_rel):
             slot = self.rel_slots[k]
@@ -745,6 +746,7 @@ class HybridRunner:
             g.terminal = True
             g.direction = 1.0 if true_side else -1.0
             g.h, g.j = "rel", k
+            g.slot, g.v0, g.zero = kk, v0, (-1e-300 if true_side else 1e-300)
             funs.append(g)
         return funs
 

@@ -19,6 +19,7 @@ from .compiled import applicability, not_applicable_error, simulate_cvodes
 from .evaluator import RhsEvaluator, blocks_fn, input_functions, parameter_vector, time_event_times
 from .events import HybridRunner
 from .initial import initial_state
+from .jit import JitSegments, applicability as jit_applicability
 from .segment import solve_segment
 from .results import SimulationResult
 
@@ -133,8 +134,12 @@ def simulate(cm, t_end: float, *, t_start: float = 0.0, x0: dict | None = None, 
     runner = HybridRunner(cm, ev, p, method=method, rtol=rtol, atol=atol, max_step=max_step, t_eval=t_eval,
                           max_events=max_events, chatter_window=chatter_window, chatter_count=chatter_count,
                           progress=progress)
+    jit_reason = None
     if method == "RK45":
         runner.segment_solver = solve_segment      # RK45's arithmetic without solve_ivp's overhead
+        jit_reason = jit_applicability(cm) if not progress else "a progress bar was asked for"
+        if jit_reason is None:
+            runner.segment_solver = JitSegments(cm, ev)     # the same in machine code
     out = runner.run(t_start, t_end, x)
     T, X, Drows = out.t, out.x, out.discrete
     Wm = lambda: ev.work_matrix(T, X, Drows, out.t_mid)    # built when observed values are first needed
@@ -145,6 +150,11 @@ def simulate(cm, t_end: float, *, t_start: float = 0.0, x0: dict | None = None, 
              "wall_time": _time.perf_counter() - wall0}
     if fallback is not None:
         stats["compiled_fallback"] = fallback       # why method="compiled" ran the event loop, not CVODES
+    if isinstance(runner.segment_solver, JitSegments):
+        stats["segments_compiled"] = runner.segment_solver.stats["kernel"]
+        stats["segments_python"] = runner.segment_solver.stats["python"]
+    elif jit_reason is not None:
+        stats["jit_fallback"] = jit_reason          # why the RK45 segments ran in Python
     params_dict = dict(zip(cm.runtime.parameters, p))
     disc = {n: Drows[i] for i, n in enumerate(num.discrete_names) if not n.startswith("__")}
     return SimulationResult(cm, T, X, W=Wm, events=out.events, modes=out.modes, stats=stats,

@@ -1,0 +1,502 @@
+"""Machine-code kernels of the compiled RK45 segments (`acausal.simulate.jit`), compiled by numba on first use
+and cached on disk (numba's `cache=True`: in this package's __pycache__, or numba's user cache directory when
+that is not writable).
+
+The kernels do what `acausal.simulate.segment.solve_segment(..., sample_guards=True)` and
+`acausal.simulate.crossings.first_crossing` do in Python, step for step with the same formulas: the
+Dormand-Prince 5(4) step and scipy's step-size control, scipy's initial step, the quartic dense output, the
+guards' values at every step end and at the inner samples (the midpoint, recursively halved where a guard
+bends towards 0), Brent's method on the dense output (the algorithm of scipy's brentq.c: R. P. Brent,
+"Algorithms for Minimization without Derivatives", 1973, ch. 4) and the report just past the crossing.
+
+The model's functions are the LLVM functions symengine compiled for it (`Lambdify(backend="llvm")`); a
+kernel calls them through their addresses (`call_llvm`), so nothing is compiled per model: the kernels are
+compiled once per installation.
+"""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+from llvmlite import ir
+from numba import njit, types
+from numba.extending import intrinsic
+
+SAFETY, MIN_FACTOR, MAX_FACTOR = 0.9, 0.2, 10.0
+EXPONENT = -1.0 / 5.0
+EPS = float(np.finfo(float).eps)
+REFINE_DEPTH = 5
+GRID = 1 << REFINE_DEPTH          # inner samples lie on the dyadic points of the step, at most GRID - 1 of them
+
+C = np.array([0.0, 1 / 5, 3 / 10, 4 / 5, 8 / 9, 1.0])
+A = np.array([
+    [0, 0, 0, 0, 0],
+    [1 / 5, 0, 0, 0, 0],
+    [3 / 40, 9 / 40, 0, 0, 0],
+    [44 / 45, -56 / 15, 32 / 9, 0, 0],
+    [19372 / 6561, -25360 / 2187, 64448 / 6561, -212 / 729, 0],
+    [9017 / 3168, -355 / 33, 46732 / 5247, 49 / 176, -5103 / 18656]])
+B = np.array([35 / 384, 0, 500 / 1113, 125 / 192, -2187 / 6784, 11 / 84])
+E = np.array([-71 / 57600, 0, 71 / 16695, -71 / 1920, 17253 / 339200, -22 / 525, 1 / 40])
+P = np.array([
+    [1, -8048581381 / 2820520608, 8663915743 / 2820520608, -12715105075 / 11282082432],
+    [0, 0, 0, 0],
+    [0, 131558114200 / 32700410799, -68118460800 / 10900136933, 87487479700 / 32700410799],
+    [0, -1754552775 / 470086768, 14199869525 / 1410260304, -10690763975 / 1880347072],
+    [0, 127303824393 / 49829197408, -318862633887 / 49829197408, 701980252875 / 199316789632],
+    [0, -282668133 / 205662961, 2019193451 / 616988883, -1453857185 / 822651844],
+    [0, 40617522 / 29380423, -110615467 / 29380423, 69997945 / 29380423]])
+
+# kernel status codes
+REACHED, EVENT, TOO_SMALL, FULL, UNSOLVED = 0, 1, -1, 2, 3
+
+
+@intrinsic
+def call_llvm(typingctx, fptr, out, inp, user):
+    """Call a symengine LLVM function `void f(double *out, const double *in, void *user_data)` by address."""
+    sig = types.void(fptr, out, inp, user)
+
+    def codegen(context, builder, signature, args):
+        dbl = ir.DoubleType().as_pointer()
+        i8p = ir.IntType(8).as_pointer()
+        fnty = ir.FunctionType(ir.VoidType(), [dbl, dbl, i8p])
+        fn = builder.inttoptr(args[0], fnty.as_pointer())
+        o = context.make_array(signature.args[1])(context, builder, args[1]).data
+        i = context.make_array(signature.args[2])(context, builder, args[2]).data
+        builder.call(fn, [o, i, builder.inttoptr(args[3], i8p)])
+        return context.get_dummy_value()
+    return sig, codegen
+
+
+@njit(cache=True)
+def _solve(v, k):
+    """Solve A z = b in place, A = v[:k*k] row-major, b = v[k*k:k*k+k] (the solution replaces b): the
+    arithmetic of `acausal.compiler.stages._small_solve` (partial pivoting, first largest pivot). False when
+    a pivot is exactly zero."""
+    kk = k * k
+    if k == 1:
+        if v[0] == 0.0:
+            return False
+        v[1] = v[1] / v[0]
+        return True
+    if k == 2:
+        a, b_, c, d, e, f = v[0], v[1], v[2], v[3], v[4], v[5]
+        if abs(c) > abs(a):
+            a, b_, c, d, e, f = c, d, a, b_, f, e
+        if a == 0.0:
+            return False
+        m = c / a
+        d2 = d - m * b_
+        if d2 == 0.0:
+            return False
+        z1 = (f - m * e) / d2
+        v[4] = (e - b_ * z1) / a
+        v[5] = z1
+        return True
+    for c in range(k):
+        p = c
+        best = abs(v[c * k + c])
+        for r in range(c + 1, k):
+            if abs(v[r * k + c]) > best:
+                best = abs(v[r * k + c])
+                p = r
+        if v[p * k + c] == 0.0:
+            return False
+        if p != c:
+            for j in range(k):
+                tmp = v[c * k + j]
+                v[c * k + j] = v[p * k + j]
+                v[p * k + j] = tmp
+            tmp = v[kk + c]
+            v[kk + c] = v[kk + p]
+            v[kk + p] = tmp
+        piv = v[c * k + c]
+        for r in range(c + 1, k):
+            f = v[r * k + c] / piv
+            if f != 0.0:
+                for j in range(c, k):
+                    v[r * k + j] -= f * v[c * k + j]
+                v[kk + r] -= f * v[kk + c]
+    for r in range(k - 1, -1, -1):
+        acc = v[kk + r]
+        for j in range(r + 1, k):
+            acc -= v[r * k + j] * v[kk + j]
+        v[kk + r] = acc / v[r * k + r]
+    return True
+
+
+@njit(cache=True)
+def evaluate(t, y, W, fin, st, st_k, st_off, st_slots, buf, out):
+    """[x' | guards | relations] at (t, y) into `out`: the linear stages, then the final function. W is the
+    work vector [t, t_mid | x | u | p | d | z]; fin = (address, user data); st: (n_stages, 2) addresses and
+    user data. False when a stage's matrix is singular (the Python path then decides what to do)."""
+    W[0] = t
+    for i in range(y.size):
+        W[2 + i] = y[i]
+    for s in range(st_k.size):
+        k = st_k[s]
+        call_llvm(st[s, 0], buf, W, st[s, 1])
+        if not _solve(buf, k):
+            return False
+        o = st_off[s]
+        for i in range(k):
+            W[st_slots[o + i]] = buf[k * k + i]
+    call_llvm(fin[0], out, W, fin[1])
+    return True
+
+
+@njit(cache=True)
+def _guard_values(out, gk, gv0, gz, g):
+    for i in range(gk.size):
+        v = out[gk[i]] - gv0[i]
+        g[i] = v if v != 0.0 else gz[i]
+
+
+@njit(cache=True)
+def _dense(Q, t_old, h, y_old, tt, y):
+    x = (tt - t_old) / h
+    x2 = x * x
+    x3 = x2 * x
+    x4 = x3 * x
+    for i in range(y.size):
+        y[i] = h * (Q[i, 0] * x + Q[i, 1] * x2 + Q[i, 2] * x3 + Q[i, 3] * x4) + y_old[i]
+
+
+@njit(cache=True)
+def _guard_at(tt, k, Q, t_old, h, y_old, yb, W, fin, st, st_k, st_off, st_slots, buf, out, gk, gv0, gz):
+    """Guard k on the dense output at tt (NaN where a stage is singular)."""
+    _dense(Q, t_old, h, y_old, tt, yb)
+    if not evaluate(tt, yb, W, fin, st, st_k, st_off, st_slots, buf, out):
+        return np.nan
+    v = out[gk[k]] - gv0[k]
+    return v if v != 0.0 else gz[k]
+
+
+@njit(cache=True)
+def _root(k, direction, a, b, ga, gb, Q, t_old, h, y_old, yb, W, fin, st, st_k, st_off, st_slots, buf, out, gk, gv0, gz):
+    """Brent's method for guard k on (a, b) with the end values ga, gb (scipy's brentq, xtol = rtol = 4 eps,
+    100 iterations), then moved just past the crossing (at most 64 ulps towards b, as
+    `crossings.past_crossing`)."""
+    xtol = 4 * EPS
+    rtol = 4 * EPS
+    xpre, xcur = a, b
+    fpre, fcur = ga, gb
+    xblk, fblk, spre, scur = 0.0, 0.0, 0.0, 0.0
+    root = xcur
+    if fpre == 0.0:
+        root = xpre
+    elif fcur == 0.0:
+        root = xcur
+    else:
+        for _ in range(100):
+            if fpre != 0.0 and fcur != 0.0 and (math.copysign(1.0, fpre) != math.copysign(1.0, fcur)):
+                xblk = xpre
+                fblk = fpre
+                spre = scur = xcur - xpre
+            if abs(fblk) < abs(fcur):
+                xpre = xcur
+                xcur = xblk
+                xblk = xpre
+                fpre = fcur
+                fcur = fblk
+                fblk = fpre
+            delta = (xtol + rtol * abs(xcur)) / 2
+            sbis = (xblk - xcur) / 2
+            if fcur == 0.0 or abs(sbis) < delta:
+                break
+            if abs(spre) > delta and abs(fcur) < abs(fpre):
+                if xpre == xblk:
+                    stry = -fcur * (xcur - xpre) / (fcur - fpre)
+                else:
+                    dpre = (fpre - fcur) / (xpre - xcur)
+                    dblk = (fblk - fcur) / (xblk - xcur)
+                    stry = -fcur * (fblk * dblk - fpre * dpre) / (dblk * dpre * (fblk - fpre))
+                if 2 * abs(stry) < min(abs(spre), 3 * abs(sbis) - delta):
+                    spre = scur
+                    scur = stry
+                else:
+                    spre = sbis
+                    scur = sbis
+            else:
+                spre = sbis
+                scur = sbis
+            xpre = xcur
+            fpre = fcur
+            if abs(scur) > delta:
+                xcur += scur
+            else:
+                xcur += delta if sbis > 0 else -delta
+            if xcur == a:
+                fcur = ga
+            elif xcur == b:
+                fcur = gb
+            else:
+                fcur = _guard_at(xcur, k, Q, t_old, h, y_old, yb, W, fin, st, st_k, st_off, st_slots, buf, out,
+                                 gk, gv0, gz)
+        root = xcur
+    # just past the crossing
+    if root == a or direction == 0:
+        return root
+    d = direction
+    r = root
+    for _ in range(64):
+        if r == a:
+            v = ga
+        elif r == b:
+            v = gb
+        else:
+            v = _guard_at(r, k, Q, t_old, h, y_old, yb, W, fin, st, st_k, st_off, st_slots, buf, out, gk, gv0, gz)
+        if (d > 0 and v > 0) or (d < 0 and v < 0) or r >= b:
+            return r
+        r = np.nextafter(r, b)
+    return root
+
+
+@njit(cache=True)
+def _active(ga, gb, gdir, i):
+    up = ga[i] <= 0 and gb[i] >= 0
+    down = ga[i] >= 0 and gb[i] <= 0
+    d = gdir[i]
+    return (up and d > 0) or (down and d < 0) or ((up or down) and d == 0)
+
+
+@njit(cache=True)
+def _curved(ga, gm, gb):
+    for i in range(ga.size):
+        dev = abs(gm[i] - 0.5 * (ga[i] + gb[i]))
+        near = min(min(abs(ga[i]), abs(gm[i])), abs(gb[i]))
+        if dev > 0.25 * near:
+            return True
+    return False
+
+
+@njit(cache=True)
+def _rms(v):
+    return math.sqrt(np.dot(v, v)) / v.size ** 0.5
+
+
+@njit(cache=True)
+def segment(W, fin, st, st_k, st_off, st_slots, y0, t0, t_bound, rtol, atol, max_step, h_in,
+            gk, gv0, gz, gdir, teval, teval_i, T_out, Y_out, n_out, y_end, t_hit):
+    """Integrate from (t0, y0) towards t_bound until the first guard crossing, as
+    `segment.solve_segment(..., sample_guards=True)` does with the guards as its terminal events.
+
+    Outputs: T_out[n_out:], Y_out[n_out:] (every step end, or the points of `teval` when it is not empty,
+    starting at index teval_i); y_end: the state reached; t_hit[0]: the crossing instant. Returns
+    (status, n_out, t reached, next |h|, rhs calls, steps, guard index that fired or -1, teval_i).
+    Status: REACHED, EVENT, TOO_SMALL (step size underflow), FULL (T_out is full: call again from the state
+    reached with h_in = the returned |h|), UNSOLVED (a stage's matrix was singular: nothing is trusted)."""
+    n = y0.size
+    m = gk.size
+    nout = out_size = 0
+    out = np.empty(fin[2])
+    buf = np.empty(max(fin[3], 1))
+    yb = np.empty(n)
+    y = y0.copy()
+    t = t0
+    nfev = 0
+    nsteps = 0
+    fired = -1
+    K = np.empty((7, n))
+    # the step's start: derivative and guards
+    if not evaluate(t, y, W, fin, st, st_k, st_off, st_slots, buf, out):
+        return UNSOLVED, n_out, t, 0.0, nfev, nsteps, -1, teval_i
+    nfev += 1
+    f = out[:n].copy()
+    g_old = np.empty(m)
+    _guard_values(out, gk, gv0, gz, g_old)
+    rtol = max(rtol, 100 * EPS)
+    h_abs = h_in
+    if h_abs <= 0.0:
+        # scipy's select_initial_step (order 4)
+        length = abs(t_bound - t)
+        if n == 0:
+            h_abs = np.inf
+        elif length == 0.0:
+            h_abs = 0.0
+        else:
+            scale = atol + np.abs(y) * rtol
+            d0 = _rms(y / scale)
+            d1 = _rms(f / scale)
+            h0 = 1e-6 if (d0 < 1e-5 or d1 < 1e-5) else 0.01 * d0 / d1
+            h0 = min(h0, length)
+            if not evaluate(t + h0, y + h0 * f, W, fin, st, st_k, st_off, st_slots, buf, out):
+                return UNSOLVED, n_out, t, 0.0, nfev, nsteps, -1, teval_i
+            nfev += 1
+            d2 = _rms((out[:n] - f) / scale) / h0
+            if d1 <= 1e-15 and d2 <= 1e-15:
+                h1 = max(1e-6, h0 * 1e-3)
+            else:
+                h1 = (0.01 / max(d1, d2)) ** (1 / 5)
+            h_abs = min(min(100 * h0, h1), min(length, max_step))
+    gm = np.empty((GRID + 1, m))
+    tg = np.empty(GRID + 1)
+    have = np.zeros(GRID + 1, dtype=np.bool_)
+    stack = np.empty((2 * GRID + 2, 3), dtype=np.int64)
+    g_new = np.empty(m)
+    status = 99
+    if t == t_bound:
+        status = REACHED
+    cap = T_out.size
+    use_teval = teval.size > 0
+    while status == 99:
+        if not use_teval and n_out >= cap:
+            status = FULL
+            break
+        min_step = 10 * abs(np.nextafter(t, np.inf) - t)
+        if h_abs > max_step:
+            h_abs = max_step
+        elif h_abs < min_step:
+            h_abs = min_step
+        rejected = False
+        ok = True
+        while True:
+            if h_abs < min_step:
+                status = TOO_SMALL
+                break
+            t_new = t + h_abs
+            if t_new - t_bound > 0:
+                t_new = t_bound
+            h = t_new - t
+            h_abs = abs(h)
+            K[0] = f
+            for s in range(1, 6):
+                ys = y.copy()
+                for i in range(n):
+                    acc = 0.0
+                    for j in range(s):
+                        acc += K[j, i] * A[s, j]
+                    ys[i] = y[i] + acc * h
+                if not evaluate(t + C[s] * h, ys, W, fin, st, st_k, st_off, st_slots, buf, out):
+                    ok = False
+                    break
+                K[s] = out[:n]
+            if not ok:
+                break
+            y_new = np.empty(n)
+            for i in range(n):
+                acc = 0.0
+                for j in range(6):
+                    acc += K[j, i] * B[j]
+                y_new[i] = y[i] + h * acc
+            if not evaluate(t + h, y_new, W, fin, st, st_k, st_off, st_slots, buf, out):
+                ok = False
+                break
+            f_new = out[:n].copy()
+            _guard_values(out, gk, gv0, gz, g_new)      # the guards at the step's end, if it is accepted
+            K[6] = f_new
+            nfev += 6
+            sq = 0.0
+            for i in range(n):
+                acc = 0.0
+                for j in range(7):
+                    acc += K[j, i] * E[j]
+                sc = atol[i] + max(abs(y[i]), abs(y_new[i])) * rtol
+                e = acc * h / sc
+                sq += e * e
+            err = math.sqrt(sq) / n ** 0.5 if n else 0.0
+            if err < 1:
+                if err == 0:
+                    factor = MAX_FACTOR
+                else:
+                    factor = min(MAX_FACTOR, SAFETY * err ** EXPONENT)
+                if rejected:
+                    factor = min(1.0, factor)
+                h_abs *= factor
+                break
+            h_abs *= max(MIN_FACTOR, SAFETY * err ** EXPONENT)
+            rejected = True
+        if not ok:
+            return UNSOLVED, n_out, t, h_abs, nfev, nsteps, -1, teval_i
+        if status == TOO_SMALL:
+            break
+        nsteps += 1
+        t_old = t
+        y_old = y
+        if m and t_old + h != t_new:
+            # the guards at the step's end are taken at t_new (the last evaluation was at t + h)
+            if not evaluate(t_new, y_new, W, fin, st, st_k, st_off, st_slots, buf, out):
+                return UNSOLVED, n_out, t_old, h_abs, nfev, nsteps, -1, teval_i
+            _guard_values(out, gk, gv0, gz, g_new)
+        t, y, f = t_new, y_new, f_new
+        if t == t_bound:
+            status = REACHED
+        # dense output Q = K^T P
+        Q = np.zeros((n, 4))
+        for i in range(n):
+            for c in range(4):
+                acc = 0.0
+                for j in range(7):
+                    acc += K[j, i] * P[j, c]
+                Q[i, c] = acc
+        hh = t - t_old
+        t_stop = t
+        if m:
+            # the inner samples: the midpoint, halved again where a guard bends towards 0
+            have[:] = False
+            tg[0] = t_old
+            tg[GRID] = t
+            gm[0] = g_old
+            gm[GRID] = g_new
+            have[0] = True
+            have[GRID] = True
+            if t > t_old:
+                top = 0
+                stack[0, 0], stack[0, 1], stack[0, 2] = 0, GRID, REFINE_DEPTH
+                top = 1
+                while top > 0:
+                    top -= 1
+                    lo, hi, depth = stack[top, 0], stack[top, 1], stack[top, 2]
+                    mid = (lo + hi) // 2
+                    tm = 0.5 * (tg[lo] + tg[hi])
+                    if not (tg[lo] < tm < tg[hi]):
+                        continue
+                    tg[mid] = tm
+                    _dense(Q, t_old, hh, y_old, tm, yb)
+                    if not evaluate(tm, yb, W, fin, st, st_k, st_off, st_slots, buf, out):
+                        return UNSOLVED, n_out, t_old, h_abs, nfev, nsteps, -1, teval_i
+                    _guard_values(out, gk, gv0, gz, gm[mid])
+                    have[mid] = True
+                    if depth > 1 and _curved(gm[lo], gm[mid], gm[hi]):
+                        stack[top, 0], stack[top, 1], stack[top, 2] = lo, mid, depth - 1
+                        stack[top + 1, 0], stack[top + 1, 1], stack[top + 1, 2] = mid, hi, depth - 1
+                        top += 2
+            ia = 0
+            for ib in range(1, GRID + 1):
+                if not have[ib]:
+                    continue
+                best_t = np.inf
+                best_k = -1
+                for k in range(m):
+                    if _active(gm[ia], gm[ib], gdir, k):
+                        r = _root(k, gdir[k], tg[ia], tg[ib], gm[ia, k], gm[ib, k], Q, t_old, hh, y_old, yb, W, fin, st,
+                                  st_k, st_off, st_slots, buf, out, gk, gv0, gz)
+                        if r < best_t:
+                            best_t = r
+                            best_k = k
+                if best_k >= 0:
+                    fired = best_k
+                    t_stop = best_t
+                    _dense(Q, t_old, hh, y_old, t_stop, y_end)
+                    y = y_end.copy()
+                    status = EVENT
+                    break
+                ia = ib
+            g_old[:] = g_new
+        if not use_teval:
+            T_out[n_out] = t_stop
+            Y_out[n_out] = y
+            n_out += 1
+        else:
+            while teval_i < teval.size and teval[teval_i] <= t_stop:
+                _dense(Q, t_old, hh, y_old, teval[teval_i], yb)
+                T_out[n_out] = teval[teval_i]
+                Y_out[n_out] = yb
+                n_out += 1
+                teval_i += 1
+        if status == EVENT:
+            t = t_stop
+            t_hit[0] = t_stop
+    y_end[:] = y
+    return status, n_out, t, h_abs, nfev, nsteps, fired, teval_i

@@ -1,0 +1,176 @@
+"""Compiled RK45 segments: the event loop's continuous segments with the step loop, the guard sampling and
+the root finding in machine code.
+
+The default method, RK45, integrates each segment between events with `segment.solve_segment` (Python
+arithmetic, numpy per step). Where this module applies, `JitSegments` does the same work in a numba kernel
+(`acausal.simulate._jit_kernels`) that calls the model's own LLVM functions (the right-hand side with its
+guards and relations, and the matrices of the torn linear loops) through their addresses: the same
+formulas, step-size control, inner guard samples, Brent root finding and report just past a crossing, so
+the same steps, events and modes, up to the round-off of a different summation order. The event loop
+(mode decisions, event iteration, restarts) stays in Python: a segment is one call of the kernel.
+
+It applies to models whose functions symengine compiled to LLVM (the default backend), whose run-time
+blocks are linear (no Newton block) and that have no external inputs (Python functions of time);
+`applicability` names what stops it. Otherwise, and for a segment where a loop's matrix turns singular
+(the Python path then decides: minimum-norm split, another mode or an error), the Python segment
+integrator runs. `ACAUSAL_JIT=0` switches it off.
+
+The kernels are compiled once per installation (a few seconds) and cached on disk; nothing is compiled per
+model.
+"""
+
+from __future__ import annotations
+
+import ctypes
+import os
+
+import numpy as np
+
+from ..compiler.stages import LinearStage
+from .segment import SegmentResult, solve_segment
+
+_KERNELS = None
+
+
+def _kernels():
+    global _KERNELS
+    if _KERNELS is None:
+        from . import _jit_kernels
+        _KERNELS = _jit_kernels
+    return _KERNELS
+
+
+def numba_available() -> bool:
+    try:
+        import numba  # noqa: F401
+    except ImportError:
+        return False
+    return True
+
+
+def _is_llvm(f) -> bool:
+    return type(f).__name__ == "LLVMDouble" and hasattr(f, "as_ctypes")
+
+
+def applicability(cm) -> str | None:
+    """None if the compiled segments can integrate `cm`, else the reason they cannot."""
+    if os.environ.get("ACAUSAL_JIT", "1") == "0":
+        return "switched off (ACAUSAL_JIT=0)"
+    num = cm.numeric
+    if num.input_names:
+        return "the model has external inputs (Python functions of time)"
+    if not _is_llvm(num.final):
+        return f"the model's functions are not LLVM-compiled (backend {num.backend!r})"
+    for s in num.stages:
+        if not isinstance(s, LinearStage):
+            return f"a run-time Newton block ({', '.join(s.names)})"
+        if not _is_llvm(s.Ab):
+            return f"a run-time linear block not LLVM-compiled ({', '.join(s.names)})"
+    if not numba_available():
+        return "numba is not installed (pip install numba)"
+    return None
+
+
+def _address(f):
+    cfun, user = f.as_ctypes()
+    return ctypes.cast(cfun, ctypes.c_void_p).value, user.value or 0
+
+
+class JitSegments:
+    """A `solve_segment` stand-in bound to one model evaluator (`RhsEvaluator`): same arguments, same result
+    fields. It runs the kernel when every terminal event is a guard of the event loop (with `slot`, `v0`,
+    `zero`, `direction`) and the other event functions only count steps; otherwise `solve_segment`.
+
+    `stats` counts the segments run in the kernel and on the Python path."""
+
+    def __init__(self, cm, ev):
+        from .events import _StepCounter
+        self._counter_type = _StepCounter
+        num = cm.numeric
+        self.ev = ev
+        self._keep = [num.final] + [s.Ab for s in num.stages]      # the addresses live as long as these
+        fp, fu = _address(num.final)
+        n_out = num.n_states + num.n_guards + num.n_relations
+        ks = [len(s.slots) for s in num.stages]
+        buf = max([k * k + k for k in ks], default=1)
+        self.fin = np.array([fp, fu, n_out, buf], dtype=np.int64)
+        self.st = np.array([_address(s.Ab) for s in num.stages], dtype=np.int64).reshape(-1, 2)
+        self.st_k = np.array(ks, dtype=np.int64)
+        self.st_off = np.cumsum([0] + ks[:-1]).astype(np.int64) if ks else np.zeros(0, dtype=np.int64)
+        self.st_slots = (np.concatenate([np.asarray(s.slots, dtype=np.int64) for s in num.stages])
+                         if ks else np.zeros(0, dtype=np.int64))
+        self.stats = {"kernel": 0, "python": 0}
+
+    def __call__(self, fun, t_span, y0, method="RK45", *, rtol=1e-3, atol=1e-6, max_step=np.inf, events=None,
+                 t_eval=None, sample_guards=False):
+        events = list(events or ())
+        guards = [g for g in events if getattr(g, "terminal", False)]
+        others = [g for g in events if not getattr(g, "terminal", False)]
+        if (method != "RK45" or (guards and not sample_guards)
+                or not all(hasattr(g, "slot") for g in guards)
+                or not all(isinstance(g, self._counter_type) for g in others)):
+            return self._python(fun, t_span, y0, method, rtol, atol, max_step, events, t_eval, sample_guards)
+        got = self._kernel(t_span, y0, rtol, atol, max_step, guards, t_eval)
+        if got is None:
+            return self._python(fun, t_span, y0, method, rtol, atol, max_step, events, t_eval, sample_guards)
+        status, T, Y, fired, y_hit, nfev, nsteps, t_hit = got
+        self.stats["kernel"] += 1
+        ev = self.ev
+        ev.nfev += nfev
+        ev.last_key = None                       # W holds the kernel's last evaluation, not a kept one
+        for o in others:
+            o.calls += nsteps + 1                # called at the start and after every step
+        none, none_y = np.zeros(0), np.zeros((0, len(y0)))
+        t_events = [none] * len(events)
+        y_events = [none_y] * len(events)
+        if status == 1:
+            k = events.index(guards[fired])
+            t_events[k] = np.array([t_hit])
+            y_events[k] = np.array([y_hit])
+        message = {0: "The solver successfully reached the end of the integration interval.",
+                   1: "A termination event occurred.",
+                   -1: "Required step size is less than spacing between numbers."}[status]
+        return SegmentResult(T, Y, t_events, y_events, status, message, nfev)
+
+    def _python(self, fun, t_span, y0, method, rtol, atol, max_step, events, t_eval, sample_guards):
+        self.stats["python"] += 1
+        return solve_segment(fun, t_span, y0, method, rtol=rtol, atol=atol, max_step=max_step, events=events,
+                             t_eval=t_eval, sample_guards=sample_guards)
+
+    def _kernel(self, t_span, y0, rtol, atol, max_step, guards, t_eval):
+        K = _kernels()
+        t0, t1 = float(t_span[0]), float(t_span[1])
+        y = np.array(y0, dtype=float)
+        n = y.size
+        atol = np.ascontiguousarray(np.broadcast_to(np.asarray(atol, dtype=float), (n,)))
+        gk = np.array([g.slot for g in guards], dtype=np.int64)
+        gv0 = np.array([g.v0 for g in guards], dtype=float)
+        gz = np.array([g.zero for g in guards], dtype=float)
+        gdir = np.array([g.direction for g in guards], dtype=float)
+        te = np.zeros(0) if t_eval is None else np.ascontiguousarray(t_eval, dtype=float)
+        cap = max(te.size, 1) if te.size else 512
+        T = np.empty(cap)
+        Y = np.empty((cap, n))
+        n_out = 0
+        if t_eval is None:
+            T[0], Y[0] = t0, y
+            n_out = 1
+        y_end = np.empty(n)
+        t_hit = np.zeros(1)
+        h, nfev, nsteps, te_i, t = 0.0, 0, 0, 0, t0
+        while True:
+            status, n_out, t, h, f, s, fired, te_i = K.segment(
+                self.ev.W, self.fin, self.st, self.st_k, self.st_off, self.st_slots, y, t, t1, float(rtol), atol,
+                float(max_step), h, gk, gv0, gz, gdir, te, te_i, T, Y, n_out, y_end, t_hit)
+            nfev += f
+            nsteps += s
+            if status == K.FULL:
+                T = np.concatenate([T, np.empty(T.size)])
+                Y = np.concatenate([Y, np.empty(Y.shape)])
+                y = y_end.copy()
+                continue
+            break
+        if status == K.UNSOLVED:
+            return None
+        return (int(status), T[:n_out].copy(), Y[:n_out].T.copy(), int(fired), y_end.copy(), nfev, nsteps,
+                float(t_hit[0]))

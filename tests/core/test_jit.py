@@ -1,0 +1,174 @@
+"""The compiled RK45 segments (`acausal.simulate.jit`), which the default method="RK45" uses where they apply.
+
+Checked against the Python segment integrator (`segment.solve_segment`, itself compared step for step with
+scipy's RK45 in test_segment.py) with ACAUSAL_JIT=0: the same steps, events and modes on the stick-slip
+clutch of benchmark B4, on MSL CoupledClutches and on the 3-4 upshift; against closed forms (a free
+oscillator over segments longer than the kernel's output buffer, on both output modes) and against the B4
+reference values of the shared benchmark README; and where they do not apply, that the Python path runs and
+says why.
+"""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+import pytest
+
+import acausal as ac
+from acausal.library.rotational import Clutch, Damper, Fixed, Inertia, Spring, Torque
+from acausal.simulate.jit import applicability, numba_available
+
+pytestmark = pytest.mark.skipif(not numba_available(), reason="numba is not installed")
+
+B4_W_END = 70.178203                                   # the shared benchmark README's reference values
+B4_SWITCHES = (0.58725, 0.61077, 0.74183, 0.79075, 0.81722, 0.92744)
+
+
+def _both(monkeypatch, cm, t_end, **kw):
+    """(Python path, compiled path) results of one simulation."""
+    monkeypatch.setenv("ACAUSAL_JIT", "0")
+    a = ac.simulate(cm, t_end, **kw)
+    monkeypatch.setenv("ACAUSAL_JIT", "1")
+    b = ac.simulate(cm, t_end, **kw)
+    assert "segments_compiled" not in a.stats and a.stats["jit_fallback"].startswith("switched off")
+    assert b.stats["segments_compiled"] > 0
+    return a, b
+
+
+def _runs(modes):
+    """The mode sequence of one component (run-length encoded per output point)."""
+    out = []
+    for m in modes:
+        if not out or out[-1] != m:
+            out.append(m)
+    return out
+
+
+def _same_run(cm, a, b, rtol=1e-7):
+    """Same steps, events and modes; states to `rtol` of their nominal values. The two paths sum the stages
+    in a different order, and RK45's error estimate is a difference of nearly equal sums, so its round-off
+    moves step sizes by up to ~1e-8 relative: times and states agree to that level, not bit for bit."""
+    assert abs(a.stats["nsteps"] - b.stats["nsteps"]) <= max(2, 0.005 * a.stats["nsteps"])
+    assert [(e.component, e.from_mode, e.to_mode, e.guard) for e in a.events] == \
+        [(e.component, e.from_mode, e.to_mode, e.guard) for e in b.events]
+    np.testing.assert_allclose([e.t for e in b.events], [e.t for e in a.events], rtol=1e-7, atol=1e-10)
+    nom = np.asarray(cm.runtime.state_nominal, dtype=float)
+    for k, name in enumerate(cm.numeric.state_names):
+        assert abs(b[name][-1] - a[name][-1]) <= rtol * max(nom[k], abs(a[name][-1])), name
+    for comp in a.modes:
+        assert _runs(a.modes[comp]) == _runs(b.modes[comp]), comp
+
+
+def _b4():
+    m = ac.Model("stick_slip")
+    src = m.add(Torque("src", tau=4.0 + 30.0 * ac.sin(2 * ac.pi * 5.0 * ac.t)))
+    j1, j2 = m.add(Inertia("j1", J=0.01)), m.add(Inertia("j2", J=0.02))
+    clutch = m.add(Clutch("clutch", mu_pos=((0.0, 0.30),), peak=0.35 / 0.30, cgeo=0.1, fn_max=500.0,
+                          f_normalized=ac.Min(ac.t / 1.0, 1.0)))
+    load, fixed = m.add(Damper("load", d=0.05)), m.add(Fixed("fixed"))
+    m.connect(src.flange, j1.flange_a)
+    m.connect(j1.flange_b, clutch.flange_a)
+    m.connect(clutch.flange_b, j2.flange_a)
+    m.connect(j2.flange_b, load.flange_a)
+    m.connect(load.flange_b, fixed.flange)
+    return ac.compile_model(m)
+
+
+def test_stick_slip_same_as_python_and_reference(monkeypatch):
+    cm = _b4()
+    kw = dict(x0={"j1.w": 100.0, "j2.w": 0.0}, rtol=1e-6, atol=1e-8)
+    a, b = _both(monkeypatch, cm, 1.0, **kw)
+    _same_run(cm, a, b)
+    switches = sorted({round(float(e.t), 5) for e in b.events if e.component == "clutch" and e.t > 0})
+    assert switches == list(B4_SWITCHES)
+    assert abs(b["j1.w"][-1] - B4_W_END) < 1e-5 * B4_W_END       # global error at rtol = 1e-6
+    assert abs(b["j2.w"][-1] - B4_W_END) < 1e-5 * B4_W_END
+
+
+def test_coupled_clutches_same_as_python(monkeypatch):
+    from acausal.models.msl import coupled_clutches as mod
+    from acausal.cli import simulate_kwargs
+    cm = ac.compile_model(mod.model())
+    kw = simulate_kwargs(mod)
+    a, b = _both(monkeypatch, cm, kw.pop("t_end"), **kw)
+    _same_run(cm, a, b)
+    assert len(b.events) >= 8
+
+
+def test_upshift_same_as_python(monkeypatch):
+    """The 3-4 upshift (torn clutch loop solved in the kernel, 28 mode guards and 67 relations), 0.5 s."""
+    from acausal.models import dct_shift as mod
+    from acausal.cli import simulate_kwargs
+    cm = ac.compile_model(mod.model())
+    kw = simulate_kwargs(mod)
+    kw.pop("t_end")
+    a, b = _both(monkeypatch, cm, 0.5, **kw)
+    _same_run(cm, a, b)
+
+
+def _oscillator():
+    """J = 0.01 on a spring c = 100 to ground: phi = phi0 cos(w0 t), w0 = 100 rad/s."""
+    m = ac.Model("oscillator")
+    j = m.add(Inertia("j", J=0.01))
+    s = m.add(Spring("s", c=100.0))
+    f = m.add(Fixed("f"))
+    m.connect(j.flange_b, s.flange_a)
+    m.connect(s.flange_b, f.flange)
+    return ac.compile_model(m)
+
+
+@pytest.mark.parametrize("n_points", [None, 3001])
+def test_long_segment_closed_form(monkeypatch, n_points):
+    """3000 steps in one segment (more than the kernel's first output buffer of 512 points): the closed form
+    at every output point, and the Python path's points."""
+    cm = _oscillator()
+    kw = dict(x0={"j.phi": 0.1, "j.w": 0.0}, rtol=1e-9, atol=1e-12, max_step=1e-3)
+    if n_points:
+        kw["t_eval"] = np.linspace(0.0, 3.0, n_points)
+    a, b = _both(monkeypatch, cm, 3.0, **kw)
+    assert b.stats["nsteps"] >= 3000
+    _same_run(cm, a, b)
+    np.testing.assert_allclose(b["j.phi"], 0.1 * np.cos(100.0 * b.t), atol=1e-8)
+    np.testing.assert_allclose(b["j.w"], -10.0 * np.sin(100.0 * b.t), atol=1e-6)
+    if n_points:
+        np.testing.assert_array_equal(b.t, kw["t_eval"])
+
+
+def test_not_applicable_runs_python_and_says_why():
+    """A run-time Newton block (LossyGear) and an external input keep the Python segments, with the reason."""
+    from acausal.models.msl import lossy_gear_demo1 as mod
+    from acausal.cli import simulate_kwargs
+    cm = ac.compile_model(mod.model())
+    why = applicability(cm)
+    assert why is not None and "Newton" in why
+    kw = simulate_kwargs(mod)
+    res = ac.simulate(cm, 0.05, **{k: v for k, v in kw.items() if k != "t_end"})
+    assert res.stats["jit_fallback"] == why and "segments_compiled" not in res.stats
+
+    m = ac.Model("driven")
+    src = m.add(Torque("src"))
+    j = m.add(Inertia("j", J=0.5))
+    m.connect(src.flange, j.flange_a)
+    cm = ac.compile_model(m, inputs=["src.tau"])
+    assert "external inputs" in applicability(cm)
+    res = ac.simulate(cm, 1.0, inputs={"src.tau": lambda t: 2.0 * t}, x0={"j.phi": 0.0, "j.w": 0.0})
+    assert abs(res["j.w"][-1] - 2.0) < 1e-6                 # w = t^2 / J = 2 rad/s at t = 1 s
+    assert "external inputs" in res.stats["jit_fallback"]
+
+
+def test_energy_balance_on_the_kernel():
+    """B4 on the compiled segments: source work = kinetic energy change + clutch and damper losses."""
+    cm = _b4()
+    res = ac.simulate(cm, 1.0, x0={"j1.w": 100.0, "j2.w": 0.0}, rtol=1e-8, atol=1e-10, n_points=20001)
+    assert res.stats["segments_compiled"] > 0
+    t = res.t
+    w1, w2 = res["j1.w"], res["j2.w"]
+    tau = 4.0 + 30.0 * np.sin(2 * math.pi * 5.0 * t)
+    p_src = tau * w1
+    p_loss = res["clutch.loss_power"] + res["load.loss_power"]
+    np.testing.assert_allclose(res["load.loss_power"], 0.05 * w2 ** 2, rtol=1e-12)     # d w^2 by hand
+    trap = lambda y: float(np.sum(0.5 * (y[1:] + y[:-1]) * np.diff(t)))
+    dE = 0.5 * 0.01 * (w1[-1] ** 2 - w1[0] ** 2) + 0.5 * 0.02 * (w2[-1] ** 2 - w2[0] ** 2)
+    work = trap(p_src)
+    assert abs(work - dE - trap(p_loss)) < 2e-4 * abs(work)
