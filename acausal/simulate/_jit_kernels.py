@@ -283,7 +283,8 @@ def segment(W, fin, st, st_k, st_off, st_slots, y0, t0, t_bound, rtol, atol, max
     `segment.solve_segment(..., sample_guards=True)` does with the guards as its terminal events.
 
     Outputs: T_out[n_out:], Y_out[n_out:] (every step end, or the points of `teval` when it is not empty,
-    starting at index teval_i); y_end: the state reached; t_hit[0]: the crossing instant. Returns
+    starting at index teval_i); y_end: the state reached; t_hit[0]: the crossing instant, t_hit[1]: incremented
+    by the number of inner guard samples. Returns
     (status, n_out, t reached, next |h|, rhs calls, steps, guard index that fired or -1, teval_i).
     Status: REACHED, EVENT, TOO_SMALL (step size underflow), FULL (T_out is full: call again from the state
     reached with h_in = the returned |h|), UNSOLVED (a stage's matrix was singular: nothing is trusted)."""
@@ -457,6 +458,7 @@ def segment(W, fin, st, st_k, st_off, st_slots, y0, t0, t_bound, rtol, atol, max
                     if not evaluate(tm, yb, W, fin, st, st_k, st_off, st_slots, buf, out):
                         return UNSOLVED, n_out, t_old, h_abs, nfev, nsteps, -1, teval_i
                     _guard_values(out, gk, gv0, gz, gm[mid])
+                    t_hit[1] += 1.0
                     have[mid] = True
                     if depth > 1 and _curved(gm[lo], gm[mid], gm[hi]):
                         stack[top, 0], stack[top, 1], stack[top, 2] = lo, mid, depth - 1

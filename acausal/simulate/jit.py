@@ -99,7 +99,7 @@ class JitSegments:
         self.st_off = np.cumsum([0] + ks[:-1]).astype(np.int64) if ks else np.zeros(0, dtype=np.int64)
         self.st_slots = (np.concatenate([np.asarray(s.slots, dtype=np.int64) for s in num.stages])
                          if ks else np.zeros(0, dtype=np.int64))
-        self.stats = {"kernel": 0, "python": 0}
+        self.stats = {"kernel": 0, "python": 0, "samples": 0}
 
     def __call__(self, fun, t_span, y0, method="RK45", *, rtol=1e-3, atol=1e-6, max_step=np.inf, events=None,
                  t_eval=None, sample_guards=False):
@@ -156,7 +156,7 @@ class JitSegments:
             T[0], Y[0] = t0, y
             n_out = 1
         y_end = np.empty(n)
-        t_hit = np.zeros(1)
+        t_hit = np.zeros(2)
         h, nfev, nsteps, te_i, t = 0.0, 0, 0, 0, t0
         while True:
             status, n_out, t, h, f, s, fired, te_i = K.segment(
@@ -172,5 +172,6 @@ class JitSegments:
             break
         if status == K.UNSOLVED:
             return None
+        self.stats["samples"] += int(t_hit[1])
         return (int(status), T[:n_out].copy(), Y[:n_out].T.copy(), int(fired), y_end.copy(), nfev, nsteps,
                 float(t_hit[0]))

@@ -153,6 +153,7 @@ def simulate(cm, t_end: float, *, t_start: float = 0.0, x0: dict | None = None, 
     if isinstance(runner.segment_solver, JitSegments):
         stats["segments_compiled"] = runner.segment_solver.stats["kernel"]
         stats["segments_python"] = runner.segment_solver.stats["python"]
+        stats["guard_samples"] = runner.segment_solver.stats["samples"]     # inner samples of the steps
     elif jit_reason is not None:
         stats["jit_fallback"] = jit_reason          # why the RK45 segments ran in Python
     params_dict = dict(zip(cm.runtime.parameters, p))

@@ -92,11 +92,13 @@ def stick_slip():
     return ac.compile_model(m)
 
 
-def test_stick_slip_same_as_the_solve_ivp_event_loop():
-    """B4 on the lean RK45 segments (method="compiled" falls back to them, the default runs them) against
-    the solve_ivp RK45 event loop:
+def test_stick_slip_same_as_the_solve_ivp_event_loop(monkeypatch):
+    """B4 on the lean RK45 segments (method="compiled" falls back to them, the default runs them; the
+    compiled segments of acausal.simulate.jit are switched off here, tests/core/test_jit.py compares them)
+    against the solve_ivp RK45 event loop:
     the same mode sequence at the same instants, the same states; the reference of the shared benchmark
     README: final w = 70.178203 rad/s and six clutch switches at 0.58725 ... 0.92744 s."""
+    monkeypatch.setenv("ACAUSAL_JIT", "0")
     cm = stick_slip()
     kw = dict(x0={"j1.w": 100.0, "j2.w": 0.0}, rtol=1e-6, atol=1e-8)
     a = ac.simulate(cm, 1.0, method=RK45, **kw)            # the class: solve_ivp itself
