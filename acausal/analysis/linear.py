@@ -474,6 +474,7 @@ def _work_vector(cm, op: OperatingPoint):
     W[ps] = [op.params[n] for n in num.param_names]
     dstart = dict(zip(cm.reduced.discrete, cm.reduced.discrete_start))
     W[ds] = [op.discrete.get(n, dstart.get(n, 0.0)) for n in num.discrete_names]
+    num.prepare(W)
     settle_relations(cm.numeric, W)
     return W
 

@@ -18,6 +18,7 @@ import numpy as np
 import symengine as se
 
 from .backends import BACKEND, _lambdify
+from .hoist import hoist
 from .ir import Assign, LinearBlock, NumericBlock, NumericModel, ReducedSystem
 from .jacobian import _stage_jacobian, _Zeros
 from .observed import _observed_source
@@ -180,8 +181,15 @@ def generate(red: ReducedSystem, *, keep_inputs=()) -> NumericModel:
         guards = [rel(e) for e in guards]
         specs = [(k, it, [rel(e) for e in exprs]) for k, it, exprs in specs]
     rel_guards = rel.guards()
-    slots += list(rel.names) + z_names
+    # parameter-only terms (viscosities, drag coefficients, ...) become slots evaluated once per run
+    lists, hoisted = hoist([exprs for _, _, exprs in specs] + [dx, guards, rel_guards],
+                           {se.Symbol(n) for n in red.parameters})
+    specs = [(k, it, lists[i]) for i, (k, it, _) in enumerate(specs)]
+    dx, guards, rel_guards = lists[-3], lists[-2], lists[-1]
+    hoisted_names = [s_.name for s_, _ in hoisted]
+    slots += list(rel.names) + z_names + hoisted_names
     W_syms = [se.Symbol(n) for n in slots]
+    pre = _lambdify(W_syms, [e for _, e in hoisted]) if hoisted else None
 
     stages = _make_stages(specs, slots, W_syms)
     allowed = set(W_syms)
@@ -202,4 +210,4 @@ def generate(red: ReducedSystem, *, keep_inputs=()) -> NumericModel:
     return NumericModel(red.name, tuple(red.states), external, tuple(red.parameters),
                         tuple(red.discrete) + tuple(rel.names), tuple(z_names), len(guards), stages, final,
                         jac_rows, jac_cols, jac_fun, obs_source, obs_names, tuple(red.aliases), backend, doc,
-                        tuple(tev), tuple(rel.names), tuple(rel.strict), tuple(rel.texts))
+                        tuple(tev), tuple(rel.names), tuple(rel.strict), tuple(rel.texts), tuple(hoisted_names), pre)

@@ -423,6 +423,8 @@ class NumericModel:
     relation_names: tuple = ()    # discrete slots holding relations on continuous variables (0/1)
     relation_strict: tuple = ()   # True for lhs < rhs, False for lhs <= rhs (guard = lhs - rhs)
     relation_texts: tuple = ()    # the relations, for messages
+    hoisted_names: tuple = ()     # slots of parameter-only terms, after z (acausal.compiler.hoist)
+    pre: object = None            # Lambdify: W -> their values; `prepare` writes them into W
 
     @property
     def n_relations(self):
@@ -436,7 +438,7 @@ class NumericModel:
     @property
     def n_slots(self):
         return 2 + len(self.state_names) + len(self.input_names) + len(self.param_names) + \
-            len(self.discrete_names) + len(self.z_names)
+            len(self.discrete_names) + len(self.z_names) + len(self.hoisted_names)
 
     def slices(self):
         n, nu, npar, nd = len(self.state_names), len(self.input_names), len(self.param_names), len(self.discrete_names)
@@ -446,6 +448,13 @@ class NumericModel:
         ds = slice(ps.stop, ps.stop + nd)
         zs = slice(ds.stop, ds.stop + len(self.z_names))
         return xs, us, ps, ds, zs
+
+    def prepare(self, W):
+        """Write the parameter-only terms into W (its parameter slots set); once per parameter set."""
+        if self.pre is not None:
+            k = len(self.hoisted_names)
+            W[self.n_slots - k:] = np.asarray(self.pre(W), dtype=float).ravel()
+        return W
 
     def evaluate(self, W) -> np.ndarray:
         """Run the stages on the work vector W (in place for z) and return [x' | guards]."""

@@ -131,6 +131,7 @@ class RhsEvaluator:
         self.xs, self.us, self.ps, self.ds, self.zs = num.slices()
         self.W[self.ps] = p
         self.W[self.ds] = d
+        num.prepare(self.W)                      # the parameter-only terms, once
         self.input_fns = [input_fns[k] for k in num.input_names]
         self.nfev = 0
         self.njev = 0

@@ -1,0 +1,113 @@
+"""Parameter terms evaluated once per run instead of on every right-hand-side call.
+
+After substitution, the right-hand side, the guards and the matrices of the torn loops hold many
+subexpressions that depend on parameters alone: the oil viscosity at the oil temperature (an exponential),
+a drag coefficient built from gap, radii and viscosity, a square root of a stiffness ratio. Compiled as
+they are, they are computed again on every call. `hoist` replaces each largest such subexpression that
+costs a function call or a few operations by a new work-vector slot, and returns the expressions of those
+slots; the simulator evaluates them once when the parameters are set (`NumericModel.prepare`). Modelica
+tools do the same ("parameter evaluation" at initialisation).
+
+Only real-valued terms are hoisted (never a condition), and a term depends on parameters only, not on the
+modes (discrete values change at events) or time.
+"""
+
+from __future__ import annotations
+
+import symengine as se
+from symengine.lib.symengine_wrapper import Boolean
+
+MIN_OPS = 4           # a parameter-only term with fewer operations and no function call stays in place
+PREFIX = "__p"
+
+
+def _heavy(e) -> bool:
+    """A node that costs a library call (exp, log, sqrt, a trigonometric function, a power with a
+    non-integer exponent, Piecewise, Abs/Max/Min)."""
+    if isinstance(e, se.Pow):
+        b, x = e.args
+        return b == se.E or not isinstance(x, se.Integer)
+    return isinstance(e, se.Function)
+
+
+def hoist(expr_lists, params: set, start: int = 0):
+    """Replace the costly parameter-only terms of every expression in `expr_lists` (a list of lists).
+
+    Returns (new expr_lists, [(symbol, expression)]): the new symbols are named __p<k>, k from `start`, and
+    each expression depends on the symbols of `params` only."""
+    info: dict = {}          # node -> (parameter-only, heavy, operations)
+    done: dict = {}          # node -> rewritten node
+    slots: dict = {}         # hoisted term -> symbol
+    order: list = []
+
+    def slot(e):
+        s = slots.get(e)
+        if s is None:
+            s = se.Symbol(f"{PREFIX}{start + len(order)}")
+            slots[e] = s
+            order.append((s, e))
+        return s
+
+    def worth(e):
+        po, heavy, ops = info[e]
+        return po and not e.is_Atom and not isinstance(e, Boolean) and (heavy or ops >= MIN_OPS)
+
+    def rewrite(e):
+        """e (not parameter-only) with its costly parameter-only parts replaced by slots."""
+        args = e.args
+        if isinstance(e, (se.Add, se.Mul)):
+            const = [a for a in args if info[a][0]]
+            rest = [done[a] for a in args if not info[a][0]]
+            if len(const) > 1:
+                group = e.func(*const)          # the parameter-only terms of a sum or product, together
+                _info(group)
+                if worth(group):
+                    return e.func(*([slot(group)] + rest))
+            new_args = [slot(a) if worth(a) else a for a in const] + rest
+            changed = any(n is not a for n, a in zip(new_args, const + [a for a in args if not info[a][0]]))
+            return e.func(*new_args) if changed else e
+        new_args = [slot(a) if worth(a) else done[a] for a in args]
+        if all(n is a for n, a in zip(new_args, args)):
+            return e
+        return e.func(*new_args)
+
+    def _info(e):
+        if e in info:
+            return info[e]
+        stack = [(e, False)]
+        while stack:
+            node, ready = stack.pop()
+            if node in info:
+                continue
+            if node.is_Atom:
+                po = (isinstance(node, se.Symbol) and node in params) or not isinstance(node, se.Symbol)
+                info[node] = (po, False, 0)
+                continue
+            if not ready:
+                stack.append((node, True))
+                stack.extend((a, False) for a in node.args if a not in info)
+                continue
+            a_info = [info[a] for a in node.args]
+            info[node] = (all(i[0] for i in a_info), _heavy(node) or any(i[1] for i in a_info),
+                          min(1 + sum(i[2] for i in a_info), 10 ** 6))
+        return info[e]
+
+    def visit(e):
+        _info(e)
+        stack = [(e, False)]
+        while stack:
+            node, ready = stack.pop()
+            if node in done:
+                continue
+            if node.is_Atom or info[node][0]:
+                done[node] = node            # a parameter-only node is hoisted (or kept) by its parent
+                continue
+            if not ready:
+                stack.append((node, True))
+                stack.extend((a, False) for a in node.args if a not in done)
+                continue
+            done[node] = rewrite(node)
+        return slot(e) if worth(e) else done[e]
+
+    out = [[visit(e) for e in exprs] for exprs in expr_lists]
+    return out, order
