@@ -410,7 +410,7 @@ class Synchroniser(Component):
             dog_clear = dog_clear + self.w_dog * _pos(self.dog_offset_c - 0.999) / 0.001     # no relation
             psi = self.dog_psi()
             dog_contact.update(dog_offset_c=_clip(Abs(psi) * self.r_dog / self.w_dog, 0, 1),
-                               dog_side_c=-(psi + 1e-12) / Abs(psi + 1e-12))      # -sign(psi)
+                               dog_side_c=-sign(psi + 1e-12))     # exactly -1 or 1 (psi + 1e-12 != 0)
         stop = {"v": 0, "E_impact": pre(self.E_impact) + half_mv2}
         contact = {"v": 0, "sigma": sign(pre(self.w_rel)), "E_impact": pre(self.E_impact) + half_mv2}
         ring_ke = self.J_ring * (tan(self.beta_chamfer) * pre(self.v) / self.r_chamfer) ** 2 / 2
