@@ -7,6 +7,11 @@ state, so the steps grow longer than its half period; a backlash contact begins 
 a motion that RK45 integrates exactly). So each step with guards is also sampled inside (`inner_samples`),
 and a crossing is located by Brent's method on the dense output between the first pair of samples whose
 signs differ, then reported just past the crossing (`past_crossing`), as SUNDIALS' root finding does.
+
+The guards of one segment are read from one evaluation of the model's [x' | guards | relations] vector
+(`events.HybridRunner._guard_functions` gives them a shared `values(t, x)`); `guard_vector` finds it, so
+every sample point costs one dense-output evaluation and one vector, not one of each per guard. Guards
+without a shared evaluator are called one by one, with the same values.
 """
 
 from __future__ import annotations
@@ -66,6 +71,24 @@ def past_crossing(f, root, a, b, k, direction, max_ulps=64):
     return root
 
 
+def guard_vector(guards):
+    """The values of `guards` (functions g(t, y)) as one function (t, y) -> array, in the order of `guards`.
+
+    Guards that carry one shared evaluator (attribute `values`, with their position `pos` in its result, as
+    `events.HybridRunner._guard_functions` attaches them) are read from one call of it; otherwise (or when
+    they come from different evaluators) each guard is called in turn. Both give the same values: the
+    shared evaluator is each guard's arithmetic done on the vector."""
+    guards = list(guards)
+    values = getattr(guards[0], "values", None) if guards else None
+    if values is not None and all(getattr(g, "values", None) is values for g in guards):
+        pos = [g.pos for g in guards]
+        if pos == list(range(getattr(values, "size", -1))):
+            return values                                  # all of them, in their order: no indexing
+        idx = np.array(pos, dtype=np.intp)
+        return lambda t, y: values(t, y)[idx]
+    return lambda t, y: np.array([g(t, y) for g in guards], dtype=float)
+
+
 class LazyDense:
     """The step's dense output, built on first use (`make()` returns a callable t -> y)."""
 
@@ -78,14 +101,18 @@ class LazyDense:
         return self._sol(t)
 
 
-def first_crossing(guards, direction, a, ga, b, gb, dense, sample=True):
+def first_crossing(guards, direction, a, ga, b, gb, dense, sample=True, vector=None):
     """The earliest crossing of `guards` (functions g(t, y)) in the step (a, b]: (index into guards,
     instant) or None. ga, gb: their values at the step's ends; dense: t -> y on [a, b]; sample: also look
-    inside the step (`inner_samples`). The bracket's ends keep the values that found the sign change (the
-    dense output may differ from the step's state by round-off there)."""
+    inside the step (`inner_samples`): one dense(t) and one vector of guard values per sample point
+    (`vector`, by default `guard_vector(guards)`). The bracket's ends keep the values that found the sign
+    change (the dense output may differ from the step's state by round-off there); Brent's method calls
+    the one guard it locates."""
     points, values = [b], [gb]
     if sample and b > a:
-        inner = inner_samples(lambda tt: [g(tt, dense(tt)) for g in guards], a, ga, b, gb)
+        if vector is None:
+            vector = guard_vector(guards)
+        inner = inner_samples(lambda tt: vector(tt, dense(tt)), a, ga, b, gb)
         points = [p for p, _ in inner] + [b]
         values = [v for _, v in inner] + [gb]
     for pb, vb in zip(points, values):

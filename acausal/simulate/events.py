@@ -15,7 +15,7 @@ import numpy as np
 
 from ..errors import ChatteringError, SimulationError
 from .bdf import BDF
-from .crossings import LazyDense, first_crossing
+from .crossings import LazyDense, first_crossing, guard_vector
 from .evaluator import time_event_times
 from .initial import gauss_newton
 from .modes import active_guards, decide, keeps, mode_history, relation_value, rest_candidate
@@ -88,12 +88,13 @@ def integrate(fun, t_span, y0, *, method, rtol, atol, max_step, events, t_eval, 
     solver = solver_cls(fun, t0, np.asarray(y0, dtype=float), tf, rtol=rtol, atol=atol, max_step=max_step,
                         vectorized=False, **options)
     term = [i for i, e in enumerate(events) if getattr(e, "terminal", False)]
+    others = [e for e in events if not getattr(e, "terminal", False)]      # called one by one
     tevents = [events[i] for i in term]
     direction = np.array([float(getattr(e, "direction", 0.0)) for e in tevents])
-    for i, e in enumerate(events):
-        if i not in term:
-            e(t0, solver.y)
-    g = [e(t0, solver.y) for e in tevents]
+    vector = guard_vector(tevents)            # the terminal functions' values, one evaluation per point
+    for e in others:
+        e(t0, solver.y)
+    g = vector(t0, solver.y) if tevents else None
     ts, ys = ([t0], [solver.y.copy()]) if t_eval is None else ([], [])
     t_eval_i = 0
     if t_eval is not None:
@@ -110,13 +111,12 @@ def integrate(fun, t_span, y0, *, method, rtol, atol, max_step, events, t_eval, 
             break
         t_old, t, y = solver.t_old, solver.t, solver.y
         sol = None
-        for i, e in enumerate(events):
-            if i not in term:
-                e(t, y)
-        g_new = [e(t, y) for e in tevents]
+        for e in others:
+            e(t, y)
         if tevents:
+            g_new = vector(t, y)
             sol = LazyDense(solver.dense_output)
-            hit = first_crossing(tevents, direction, t_old, g, t, g_new, sol, sample_guards)
+            hit = first_crossing(tevents, direction, t_old, g, t, g_new, sol, sample_guards, vector)
             if hit is not None:
                 k, t = term[hit[0]], hit[1]
                 y = sol(t)
@@ -160,6 +160,29 @@ class _StepCounter:
     def __call__(self, t, x):
         self.calls += 1
         return 1.0
+
+
+def _vector_evaluator(full, guards):
+    """values(t, x) -> array: the values of `guards` (with attributes `slot`, `v0`, `zero`, as
+    `HybridRunner._guard_functions` makes them) from one call of full(t, x): full[slot] - v0, and `zero`
+    where that is exactly 0 — each guard's own arithmetic, element by element (IEEE subtraction of the same
+    two doubles; a zero offset is not subtracted, which changes no value: v - 0.0 == v)."""
+    slots = np.array([g.slot for g in guards], dtype=np.intp)
+    v0s = np.array([g.v0 for g in guards], dtype=float)
+    zeros = np.array([g.zero for g in guards], dtype=float)
+    offset = bool(np.any(v0s != 0.0))
+
+    def values(t, x):
+        v = full(t, x)[slots]
+        if offset:
+            v -= v0s
+        z = v == 0.0
+        if z.any():
+            v[z] = zeros[z]
+        return v
+    values.size = len(guards)
+    values.slots, values.v0s, values.zeros = slots, v0s, zeros
+    return values
 
 
 class HybridRunner:
@@ -677,10 +700,19 @@ class HybridRunner:
         return RunOutput(T, X, D, M, self._events, modes, self._nsteps, self._nseg, True, "ok")
 
     def _guard_functions(self, d, t0=None, x0=None):
+        """The terminal event functions of one segment in modes d: every active mode guard, then every
+        relation's guard, each g(t, x) -> float reading one entry of the model's [x' | guards | relations]
+        vector (`ev.full`).
+
+        Each function carries what it computes as data: `slot` (its index into that vector), `v0` (the
+        offset subtracted from it), `zero` (what it returns where its value is exactly 0), `direction`,
+        `terminal`, and `h`, `j` (the component index and guard number, or "rel" and the relation number).
+        All of them share one evaluator `values(t, x)` (attribute `values`, their position in it `pos`):
+        one evaluation of the vector gives every guard's value, as each guard alone would compute it
+        (`crossings.guard_vector` uses it). (t0, x0): the segment's start, where the offsets are measured."""
         funs = []
         ev, n = self.ev, self.n
-        cache = {"key": None, "val": None}
-
+        cache = {"t": None, "key": None, "val": None}
         seen: dict = {}                 # t -> [x' | guards]: the last few step ends of this segment
 
         def full(t, x):
@@ -690,14 +722,23 @@ class HybridRunner:
             hit = seen.get(t)
             if hit is not None:
                 return hit
-            key = (t, x.tobytes())
-            if ev.last_key == key:
-                val = ev.last_full
-            elif cache["key"] == key:
-                val = cache["val"]
-            else:
+            # the kept evaluation (the solver's last right-hand side, or this function's last one) is reused
+            # at the same (t, x); the bytes of x are compared only when t matches
+            val = None
+            lk = ev.last_key
+            xb = None
+            if lk is not None and lk[0] == t:
+                xb = x.tobytes()
+                if lk[1] == xb:
+                    val = ev.last_full
+            if val is None and cache["t"] == t:
+                if xb is None:
+                    xb = x.tobytes()
+                if cache["key"] == xb:
+                    val = cache["val"]
+            if val is None:
                 val = ev.full(t, x)
-                cache["key"], cache["val"] = key, val
+                cache["t"], cache["key"], cache["val"] = t, (x.tobytes() if xb is None else xb), val
             if len(seen) >= 4:
                 del seen[next(iter(seen))]
             seen[t] = val
@@ -722,6 +763,7 @@ class HybridRunner:
                     return v if v != 0.0 else -1e-300      # a guard resting at 0 has not risen through it
                 g.terminal = True
                 g.direction = 1.0
+                g.slot, g.v0, g.zero = k, v0, -1e-300
                 g.h, g.j = hi, j
                 funs.append(g)
         for k in range(self.n_rel):
@@ -744,8 +786,12 @@ class HybridRunner:
                 return v
             g.terminal = True
             g.direction = 1.0 if true_side else -1.0
+            g.slot, g.v0, g.zero = kk, v0, (-1e-300 if true_side else 1e-300)
             g.h, g.j = "rel", k
             funs.append(g)
+        values = _vector_evaluator(full, funs)
+        for i, g in enumerate(funs):
+            g.values, g.pos = values, i
         return funs
 
     def _draw_progress(self, t, t0, t1):

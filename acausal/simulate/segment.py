@@ -23,7 +23,7 @@ import math
 import numpy as np
 from scipy.optimize import brentq
 
-from .crossings import first_crossing
+from .crossings import first_crossing, guard_vector
 
 _EPS = np.finfo(float).eps
 SAFETY, MIN_FACTOR, MAX_FACTOR = 0.9, 0.2, 10.0
@@ -132,8 +132,9 @@ def solve_segment(fun, t_span, y0, method="RK45", *, rtol=1e-3, atol=1e-6, max_s
     sample_guards : bool
         The event loop's rule for the terminal functions (acausal.simulate.crossings, as
         `events.integrate` applies it to the other methods): they are also sampled inside every step and a
-        crossing is reported just past it; the other functions are only called (no roots recorded).
-        False: solve_ivp's rule.
+        crossing is reported just past it; their values at each point come as one vector
+        (`crossings.guard_vector`: one call of their shared evaluator when they have one); the other
+        functions are only called, one by one (no roots recorded). False: solve_ivp's rule.
 
     Returns
     -------
@@ -163,9 +164,18 @@ def solve_segment(fun, t_span, y0, method="RK45", *, rtol=1e-3, atol=1e-6, max_s
     terminal = np.array([bool(getattr(g, "terminal", False)) for g in events])
     t_events = [[] for _ in events]
     y_events = [[] for _ in events]
-    g_old = np.array([g(t0, y) for g in events]) if events else None
     term_idx = np.nonzero(terminal)[0]
     term_fns = [events[k] for k in term_idx]
+    if sample_guards:
+        # the terminal functions as one vector per point (crossings.guard_vector), the others one by one
+        others = [g for g in events if not getattr(g, "terminal", False)]
+        vector = guard_vector(term_fns)
+        term_dir = direction[term_idx]
+        for g in others:
+            g(t0, y)
+        g_old = vector(t0, y) if term_fns else None
+    else:
+        g_old = np.array([g(t0, y) for g in events]) if events else None
     ts, ys = ([t0], [y]) if t_eval is None else ([], [])
     t_eval_i = 0
     if t_eval is not None:
@@ -217,18 +227,19 @@ def solve_segment(fun, t_span, y0, method="RK45", *, rtol=1e-3, atol=1e-6, max_s
         sol = None
         t_stop = t
         if events and sample_guards:
-            g_new = np.array([g(t, y) for g in events])
-            if term_idx.size:
+            for g in others:
+                g(t, y)
+            if term_fns:
+                g_new = vector(t, y)
                 sol = _Dense(t_old, t - t_old, K.T.dot(P), y_old)
-                hit = first_crossing(term_fns, direction[term_idx], t_old, g_old[term_idx], t,
-                                     g_new[term_idx], sol)
+                hit = first_crossing(term_fns, term_dir, t_old, g_old, t, g_new, sol, True, vector)
                 if hit is not None:
                     k, t_stop = int(term_idx[hit[0]]), hit[1]
                     y = sol(t_stop)
                     t_events[k].append(t_stop)
                     y_events[k].append(y)
                     status = 1
-            g_old = g_new
+                g_old = g_new
         elif events:
             g_new = np.array([g(t, y) for g in events])
             up = (g_old <= 0) & (g_new >= 0)

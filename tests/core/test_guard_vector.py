@@ -1,0 +1,184 @@
+"""The event loop reads the guards of a segment as one vector per point (`HybridRunner._guard_functions`
+attaches a shared evaluator `values`, `crossings.guard_vector` finds it) instead of calling one Python
+function per guard, each with its own dense-output evaluation. That must change no answer.
+
+The reference is the per-guard path: the same runs with the shared evaluator taken off the guard functions
+(`guard_vector` then calls every guard in turn, as the event loop did before). Both paths must give
+bit-identical results (times, states, discrete values, events, modes, counters) on the stick-slip clutch of
+benchmark B4 (on the lean RK45 segments and on scipy's RK45 through `events.integrate`), on `dct_shift`
+(mode guards and relations, RK45), on `msl.backlash` (relations only, RK45), on `clutch_hydraulics`
+(relations, Radau) and on `synchroniser_actuation` (mode guards and relations, Radau).
+"""
+
+from __future__ import annotations
+
+import importlib
+
+import numpy as np
+import pytest
+from scipy.integrate import RK45
+
+import acausal as ac
+from acausal.cli import simulate_kwargs
+from acausal.library.rotational import Clutch, Damper, Fixed, Inertia, Torque
+from acausal.simulate import crossings
+from acausal.simulate.events import HybridRunner, _vector_evaluator
+
+
+# -- the pieces -----------------------------------------------------------------------------------------
+
+def _guard(slot, v0, zero):
+    def g(t, x):
+        v = x[slot] - v0
+        return v if v != 0.0 else zero
+    g.slot, g.v0, g.zero, g.terminal, g.direction = slot, v0, zero, True, 1.0
+    return g
+
+
+def test_vector_evaluator_by_hand():
+    """full = [0, 1, 3, 0.5, -2]: guards on slots 0 (no offset, exactly 0 -> -1e-300), 2 (3 - 0 = 3),
+    3 (0.5 - 0.5 = 0 -> +1e-300, a false relation's side) and 4 (-2 - (-0.25) = -1.75)."""
+    full_vec = np.array([0.0, 1.0, 3.0, 0.5, -2.0])
+    guards = [_guard(0, 0.0, -1e-300), _guard(2, 0.0, -1e-300), _guard(3, 0.5, 1e-300), _guard(4, -0.25, -1e-300)]
+    values = _vector_evaluator(lambda t, x: x, guards)
+    out = values(0.0, full_vec)
+    assert out.tolist() == [-1e-300, 3.0, 1e-300, -1.75]
+    assert full_vec.tolist() == [0.0, 1.0, 3.0, 0.5, -2.0]          # the model's vector is not written to
+    # without any offset the subtraction is skipped: still the hand values (-0.0 is a zero, too)
+    values = _vector_evaluator(lambda t, x: x, guards[:2] + [_guard(4, 0.0, 1e-300), _guard(1, 0.0, 1e-300)])
+    assert values(0.0, np.array([-0.0, 1.0, 3.0, 0.5, -2.0])).tolist() == [-1e-300, 3.0, -2.0, 1.0]
+
+
+def test_guard_vector_uses_the_shared_evaluator_or_calls_each():
+    guards = [_guard(k, 0.0, -1e-300) for k in range(4)]
+    calls = []
+
+    def shared(t, x):
+        calls.append(t)
+        return np.asarray(x, dtype=float)[:4] * 10.0        # deliberately not the guards' own values
+    shared.size = 4
+    for i, g in enumerate(guards):
+        g.values, g.pos = shared, i
+    x = np.array([1.0, 2.0, 3.0, 4.0, 5.0])
+    assert crossings.guard_vector(guards) is shared                               # all, in order
+    assert crossings.guard_vector([guards[3], guards[1]])(0.0, x).tolist() == [40.0, 20.0]   # a subset
+    # guards without (or with different) shared evaluators are called one by one
+    lone = _guard(4, 1.0, -1e-300)
+    assert crossings.guard_vector(guards[:2] + [lone])(0.5, x).tolist() == [1.0, 2.0, 4.0]
+    assert crossings.guard_vector([lone])(0.5, x).tolist() == [4.0]
+    assert calls == [0.0]
+
+
+# -- same answers on whole runs -------------------------------------------------------------------------
+
+def _stick_slip():
+    """Benchmark B4 (benchmarks/peers.py): two inertias, a stick-slip clutch with a normal-force ramp."""
+    m = ac.Model("stick_slip")
+    src = m.add(Torque("src", tau=4.0 + 30.0 * ac.sin(2 * ac.pi * 5.0 * ac.t)))
+    j1, j2 = m.add(Inertia("j1", J=0.01)), m.add(Inertia("j2", J=0.02))
+    clutch = m.add(Clutch("clutch", mu_pos=((0.0, 0.30),), peak=0.35 / 0.30, cgeo=0.1, fn_max=500.0,
+                          f_normalized=ac.Min(ac.t / 1.0, 1.0)))
+    load, fixed = m.add(Damper("load", d=0.05)), m.add(Fixed("fixed"))
+    m.connect(src.flange, j1.flange_a)
+    m.connect(j1.flange_b, clutch.flange_a)
+    m.connect(clutch.flange_b, j2.flange_a)
+    m.connect(j2.flange_b, load.flange_a)
+    m.connect(load.flange_b, fixed.flange)
+    return ac.compile_model(m)
+
+
+def _run(monkeypatch, cm, t_end, per_guard, **kw):
+    """simulate(), recording every segment's guard functions; per_guard: with their shared evaluator
+    removed (the per-guard reference path). Returns (result, [guard lists], shared-evaluator calls)."""
+    original = HybridRunner._guard_functions
+    made, calls = [], [0]
+
+    def patched(self, d, t0=None, x0=None):
+        funs = original(self, d, t0, x0)
+        if per_guard:
+            for g in funs:
+                del g.values, g.pos
+        elif funs:
+            inner = funs[0].values
+
+            def counted(t, x):
+                calls[0] += 1
+                return inner(t, x)
+            counted.size = inner.size
+            for g in funs:
+                g.values = counted
+        made.append(funs)
+        return funs
+    with monkeypatch.context() as mp:
+        mp.setattr(HybridRunner, "_guard_functions", patched)
+        res = ac.simulate(cm, t_end, **kw)
+    return res, made, calls[0]
+
+
+def _assert_identical(a, b):
+    assert np.array_equal(a.t, b.t)
+    assert np.array_equal(a.x, b.x)
+    assert a._discrete.keys() == b._discrete.keys()
+    for k in a._discrete:
+        assert np.array_equal(a._discrete[k], b._discrete[k]), k
+    assert [(e.t, e.component, e.from_mode, e.to_mode, e.guard) for e in a.events] == \
+        [(e.t, e.component, e.from_mode, e.to_mode, e.guard) for e in b.events]
+    assert a.modes.keys() == b.modes.keys()
+    for k in a.modes:
+        assert np.array_equal(a.modes[k], b.modes[k]), k
+    for k in ("nfev", "njev", "nlu", "nsteps", "n_events", "n_segments"):
+        assert a.stats[k] == b.stats[k], k
+
+
+def _compare(monkeypatch, cm, t_end, **kw):
+    ref, ref_guards, ref_calls = _run(monkeypatch, cm, t_end, True, **kw)
+    new, new_guards, new_calls = _run(monkeypatch, cm, t_end, False, **kw)
+    assert ref_calls == 0 and not any(hasattr(g, "values") for fs in ref_guards for g in fs)
+    assert new_calls > new.stats["nsteps"]               # step ends and inner samples went through it
+    _assert_identical(ref, new)
+    return new, new_guards
+
+
+@pytest.mark.parametrize("method", ["RK45", RK45])
+def test_stick_slip_b4_identical(monkeypatch, method):
+    """B4 on the lean RK45 segments (default) and on scipy's RK45 class (events.integrate): identical to
+    the per-guard path, and still the benchmark's six clutch switches and final speed (benchmarks/README)."""
+    res, guards = _compare(monkeypatch, _stick_slip(), 1.0, method=method, x0={"j1.w": 100.0, "j2.w": 0.0},
+                           rtol=1e-6, atol=1e-8)
+    switches = sorted({round(float(e.t), 5) for e in res.events if e.component == "clutch" and e.t > 0})
+    assert np.allclose(switches, (0.58725, 0.61077, 0.74183, 0.79075, 0.81722, 0.92744), atol=2e-5)
+    assert abs(res["j1.w"][-1] - 70.178203) / 70.178203 < 1e-5
+    # the data the guards carry is what they compute: slot into [x' | guards | relations], direction up
+    num = res._compiled.numeric
+    for funs in guards:
+        for g in funs:
+            assert g.h == 0 and g.terminal and g.direction == 1.0 and g.zero == -1e-300
+            assert num.n_states <= g.slot < num.n_states + num.n_guards
+
+
+def _bundled(name, t_end):
+    mod = importlib.import_module("acausal.models." + name)
+    opts = simulate_kwargs(mod)
+    opts.pop("t_end")
+    return ac.compile_model(mod.model()), t_end, opts
+
+
+@pytest.mark.parametrize("name, t_end", [
+    ("dct_shift", 0.3),                    # 28 mode guards + 67 relations, RK45 (lean segments)
+    ("msl.backlash", 0.5),                 # relations only, RK45
+    ("clutch_hydraulics", 0.05),           # relations only, Radau (events.integrate)
+    ("synchroniser_actuation", 0.25),      # mode guards and relations, Radau
+])
+def test_bundled_models_identical(monkeypatch, name, t_end):
+    cm, t_end, opts = _bundled(name, t_end)
+    res, guards = _compare(monkeypatch, cm, t_end, **opts)
+    assert len(guards) == res.stats["n_segments"] >= 2              # segments ended at crossings
+    num = cm.numeric
+    n = num.n_states
+    rel = [g for funs in guards for g in funs if g.h == "rel"]
+    if num.n_relations:
+        assert rel and all(n + num.n_guards <= g.slot < n + num.n_guards + num.n_relations for g in rel)
+        assert {g.zero for g in rel} <= {-1e-300, 1e-300}
+        # the zero value is the side the relation is on: -1e-300 watching a true relation rise, +1e-300 a
+        # false one fall
+        assert all((g.direction > 0) == (g.zero < 0) for g in rel)
