@@ -32,6 +32,13 @@ def active(g, g_new, direction):
     return np.nonzero(up & (direction > 0) | down & (direction < 0) | (up | down) & (direction == 0))[0]
 
 
+def _active_signed(g, g_new, sign):
+    """`active` for event functions whose directions are all nonzero, given as their signs (+1 or -1): a
+    crossing in the function's direction is sign * g <= 0 and sign * g_new >= 0 (the same comparisons as
+    `active`'s: multiplying by +1 or -1 only flips the sign, exactly)."""
+    return np.nonzero((sign * g <= 0) & (sign * g_new >= 0))[0]
+
+
 def curved(ga, gm, gb):
     """Whether a guard may cross 0 and come back between three samples without a sign change among them:
     its midpoint value departs from the chord by more than a quarter of its smallest distance to 0. Only the
@@ -108,6 +115,9 @@ def first_crossing(guards, direction, a, ga, b, gb, dense, sample=True, vector=N
     (`vector`, by default `guard_vector(guards)`). The bracket's ends keep the values that found the sign
     change (the dense output may differ from the step's state by round-off there); Brent's method calls
     the one guard it locates."""
+    direction = np.asarray(direction, dtype=float)
+    sign = np.sign(direction)
+    signed = bool(sign.all())                   # no direction 0: the cheaper form of the same rule
     points, values = [b], [gb]
     if sample and b > a:
         if vector is None:
@@ -116,7 +126,7 @@ def first_crossing(guards, direction, a, ga, b, gb, dense, sample=True, vector=N
         points = [p for p, _ in inner] + [b]
         values = [v for _, v in inner] + [gb]
     for pb, vb in zip(points, values):
-        act = active(ga, vb, direction)
+        act = _active_signed(ga, vb, sign) if signed else active(ga, vb, direction)
         if act.size:
             def f(tt, k, a=a, b=pb, ga=ga, gb=vb):
                 return ga[k] if tt == a else gb[k] if tt == b else guards[k](tt, dense(tt))

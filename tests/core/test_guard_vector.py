@@ -69,6 +69,26 @@ def test_guard_vector_uses_the_shared_evaluator_or_calls_each():
     assert calls == [0.0]
 
 
+def test_crossing_rule_is_solve_ivps():
+    """The sign-change rule `first_crossing` applies (its short form for nonzero directions, and the general
+    one) against scipy's own `find_active_events` (solve_ivp's rule, an independent implementation), on
+    values with exact zeros of both signs, the +-1e-300 of guards at rest, infinities and NaN, and
+    directions of either sign, of other sizes than 1, and 0."""
+    from scipy.integrate._ivp.ivp import find_active_events
+    rng = np.random.default_rng(17)
+    pool = np.array([-2.0, -1e-300, -0.0, 0.0, 1e-300, 5e-324, 3.0, np.inf, -np.inf, np.nan])
+    for trial in range(400):
+        m = int(rng.integers(1, 12))
+        g, g_new = rng.choice(pool, m), rng.choice(pool, m)
+        dirs = [1.0, -1.0] if trial % 2 else [1.0, -1.0, 0.0, 2.5, -0.5, 1e-300]
+        direction = rng.choice(dirs, m)
+        expected = find_active_events(g, g_new, direction)
+        assert np.array_equal(crossings.active(g, g_new, direction), expected)
+        if np.all(direction != 0):
+            got = crossings._active_signed(g, g_new, np.sign(direction))
+            assert np.array_equal(got, expected), (g, g_new, direction)
+
+
 # -- same answers on whole runs -------------------------------------------------------------------------
 
 def _stick_slip():
