@@ -159,12 +159,16 @@ def _compare(monkeypatch, cm, t_end, **kw):
     return new, new_guards
 
 
+@pytest.mark.parametrize("n_points", [None, 201])
 @pytest.mark.parametrize("method", ["RK45", RK45])
-def test_stick_slip_b4_identical(monkeypatch, method):
-    """B4 on the lean RK45 segments (default) and on scipy's RK45 class (events.integrate): identical to
+def test_stick_slip_b4_identical(monkeypatch, method, n_points):
+    """B4 on the lean RK45 segments (default) and on scipy's RK45 class (events.integrate), with and
+    without output points (which add a non-terminal step counter to the event functions): identical to
     the per-guard path, and still the benchmark's six clutch switches and final speed (benchmarks/README)."""
     res, guards = _compare(monkeypatch, _stick_slip(), 1.0, method=method, x0={"j1.w": 100.0, "j2.w": 0.0},
-                           rtol=1e-6, atol=1e-8)
+                           rtol=1e-6, atol=1e-8, n_points=n_points)
+    if n_points:
+        assert len(res.t) >= n_points
     switches = sorted({round(float(e.t), 5) for e in res.events if e.component == "clutch" and e.t > 0})
     assert np.allclose(switches, (0.58725, 0.61077, 0.74183, 0.79075, 0.81722, 0.92744), atol=2e-5)
     assert abs(res["j1.w"][-1] - 70.178203) / 70.178203 < 1e-5
