@@ -32,11 +32,12 @@ def active(g, g_new, direction):
     return np.nonzero(up & (direction > 0) | down & (direction < 0) | (up | down) & (direction == 0))[0]
 
 
-def _active_signed(g, g_new, sign):
-    """`active` for event functions whose directions are all nonzero, given as their signs (+1 or -1): a
-    crossing in the function's direction is sign * g <= 0 and sign * g_new >= 0 (the same comparisons as
-    `active`'s: multiplying by +1 or -1 only flips the sign, exactly)."""
-    return np.nonzero((sign * g <= 0) & (sign * g_new >= 0))[0]
+def _active_signed(sg, sg_new):
+    """`active` for event functions whose directions are all nonzero, from their values times the signs
+    of their directions (sg = sign * g, sg_new = sign * g_new, sign = +1 or -1): a crossing in the
+    function's direction is sg <= 0 and sg_new >= 0 (the same comparisons as `active`'s: multiplying by +1
+    or -1 only flips the sign, exactly)."""
+    return np.nonzero((sg <= 0) & (sg_new >= 0))[0]
 
 
 def curved(ga, gm, gb):
@@ -46,7 +47,7 @@ def curved(ga, gm, gb):
     ga, gm, gb = (np.asarray(v, dtype=float) for v in (ga, gm, gb))
     dev = np.abs(gm - 0.5 * (ga + gb))
     near = np.minimum(np.minimum(np.abs(ga), np.abs(gm)), np.abs(gb))
-    return bool(np.any(dev > 0.25 * near))
+    return bool((dev > 0.25 * near).any())
 
 
 def inner_samples(evaluate, a, ga, b, gb, depth=REFINE_DEPTH):
@@ -125,8 +126,14 @@ def first_crossing(guards, direction, a, ga, b, gb, dense, sample=True, vector=N
         inner = inner_samples(lambda tt: vector(tt, dense(tt)), a, ga, b, gb)
         points = [p for p, _ in inner] + [b]
         values = [v for _, v in inner] + [gb]
+    sa = sign * ga if signed else None
     for pb, vb in zip(points, values):
-        act = _active_signed(ga, vb, sign) if signed else active(ga, vb, direction)
+        if signed:
+            sb = sign * vb
+            act = _active_signed(sa, sb)
+            sa = sb
+        else:
+            act = active(ga, vb, direction)
         if act.size:
             def f(tt, k, a=a, b=pb, ga=ga, gb=vb):
                 return ga[k] if tt == a else gb[k] if tt == b else guards[k](tt, dense(tt))

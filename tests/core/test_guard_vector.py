@@ -85,7 +85,8 @@ def test_crossing_rule_is_solve_ivps():
         expected = find_active_events(g, g_new, direction)
         assert np.array_equal(crossings.active(g, g_new, direction), expected)
         if np.all(direction != 0):
-            got = crossings._active_signed(g, g_new, np.sign(direction))
+            sign = np.sign(direction)
+            got = crossings._active_signed(sign * g, sign * g_new)
             assert np.array_equal(got, expected), (g, g_new, direction)
 
 
