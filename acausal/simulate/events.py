@@ -193,6 +193,7 @@ class HybridRunner:
     def __init__(self, cm, ev, p, *, method, rtol, atol, max_step, t_eval, max_events, chatter_window,
                  chatter_count, progress=False):
         self.cm, self.ev, self.p = cm, ev, p
+        self._reinit_fns: dict = {}                   # reinit expression -> compiled (symbols, function)
         self.method, self.rtol, self.atol, self.max_step = method, rtol, atol, max_step
         self.t_eval = t_eval
         self.max_events = max_events
@@ -536,8 +537,15 @@ class HybridRunner:
         Wm = self.ev.work_matrix(np.array([t]), x[None, :], d[:, None], np.array([self.ev.W[1]]))
         with np.errstate(divide="ignore", invalid="ignore"):
             obs = self.ev.num.observed_function()(Wm, None)
-        env = {se.Symbol(k): float(np.asarray(v).ravel()[0]) for k, v in obs.items()}
-        return float(expr.xreplace(env))
+        # compiled, not substituted: symengine leaves sign(atan2(number, number)) unevaluated, and it
+        # evaluates x / |x| as x * |x|^-1, which is not exactly +-1
+        fn = self._reinit_fns.get(expr)
+        if fn is None:
+            syms = sorted(expr.free_symbols, key=lambda s_: s_.name)
+            fn = self._reinit_fns[expr] = (syms, se.Lambdify(syms or [se.Symbol("_")], [expr], backend="lambda"))
+        syms, f = fn
+        args = [float(np.asarray(obs[s_.name]).ravel()[0]) for s_ in syms] or [0.0]
+        return float(np.asarray(f(args)).ravel()[0])
 
     # -- main loop -------------------------------------------------------------------------------------
     def run(self, t0, t1, x):
@@ -765,7 +773,6 @@ class HybridRunner:
                 g.direction = 1.0
                 g.slot, g.v0, g.zero = k, v0, -1e-300
                 g.h, g.j = hi, j
-                g.slot, g.v0, g.zero = k, v0, -1e-300
                 funs.append(g)
         for k in range(self.n_rel):
             slot = self.rel_slots[k]
@@ -789,7 +796,6 @@ class HybridRunner:
             g.direction = 1.0 if true_side else -1.0
             g.slot, g.v0, g.zero = kk, v0, (-1e-300 if true_side else 1e-300)
             g.h, g.j = "rel", k
-            g.slot, g.v0, g.zero = kk, v0, (-1e-300 if true_side else 1e-300)
             funs.append(g)
         values = _vector_evaluator(full, funs)
         for i, g in enumerate(funs):

@@ -7,7 +7,8 @@ The reference is the per-guard path: the same runs with the shared evaluator tak
 bit-identical results (times, states, discrete values, events, modes, counters) on the stick-slip clutch of
 benchmark B4 (on the lean RK45 segments and on scipy's RK45 through `events.integrate`), on `dct_shift`
 (mode guards and relations, RK45), on `msl.backlash` (relations only, RK45), on `clutch_hydraulics`
-(relations, Radau) and on `synchroniser_actuation` (mode guards and relations, Radau).
+(relations, Radau) and on `synchroniser_actuation` (mode guards and relations, Radau). These run the Python
+segment integrators (the compiled RK45 segments of acausal.simulate.jit switched off).
 """
 
 from __future__ import annotations
@@ -152,6 +153,7 @@ def _assert_identical(a, b):
 
 
 def _compare(monkeypatch, cm, t_end, **kw):
+    monkeypatch.setenv("ACAUSAL_JIT", "0")       # the Python segments (test_jit.py compares the compiled ones)
     ref, ref_guards, ref_calls = _run(monkeypatch, cm, t_end, True, **kw)
     new, new_guards, new_calls = _run(monkeypatch, cm, t_end, False, **kw)
     assert ref_calls == 0 and not any(hasattr(g, "values") for fs in ref_guards for g in fs)
