@@ -5,11 +5,12 @@ Checks: with zero backlash the model reproduces the plain model with the rigid g
 while the powertrain is quasi-static, and afterwards within the phase drift the contacts' extra compliance
 causes, bounded from the hand-derived shift of the shuffle frequency); with backlash, every contact of the
 engaged path is lost near the instant the plain model's path torque changes sign and regained on the other
-flank during tip-in and tip-out; the impact torque grows with the backlash size (three sizes, one compiled
-model through ac.sweep); the energy balance of every run (engine work = kinetic, spring and potential energy
-change + dissipation), computed here from the record and the signals; the shuffle frequency against the natural
-frequency of the undamped lumped driveline written out here from the record; the 3-4 shift with backlash; typed
-errors. The full shift with its shift-quality metrics is marked slow.
+flank during tip-in and tip-out; the impact torque grows with the backlash size (zero, 1 and 2 x nominal in CI,
+the record's three sizes slow; one compiled model through ac.sweep); the energy balance of every run (engine
+work = kinetic, spring and potential energy change + dissipation), computed here from the record and the signals;
+the shuffle frequency against the natural frequency of the undamped lumped driveline written out here from the
+record; the 3-4 shift with backlash; typed errors. Slow: the full shift with its shift-quality metrics, the
+record's three backlash sizes, the full-length tip-in and tip-out without drag (their energy balance).
 
 Drag (the default, drag=True, as dct_shift_control): every check above runs with the drag elements (the zero-
 backlash comparison with drag on both sides, the energy balance with the drag elements' loss power); the idle
@@ -36,10 +37,25 @@ _RUNS = {}
 
 
 def run(scenario, backlash, t_end=None, drag=True):
+    """The runs of this module, simulated once.
+
+    The tip-in and tip-out models with contacts (backlash 0 or 1, with or without drag) differ only in parameter
+    values (the throttle levels, the contacts' b and flank offsets: runtime parameters), and the compile cache
+    keys a model by its structure and name, not its values: every one is compiled under the name of
+    `model(scenario='tip_out', backlash=1.0, drag=drag)` (the model `backlash_study` compiles), so that one
+    compiled model serves all of them (one compilation of about 25 s instead of four). The run is then what
+    `bl.simulate` does: the model's own parameter values (`test_runs_carry_their_own_parameter_values`), its
+    quasi-static x0, bl.SOLVER. The shift and the plain models are compiled under their own names."""
     key = (scenario, backlash, t_end, drag)
     if key not in _RUNS:
         kw = {} if t_end is None else {"t_end": t_end}
-        _RUNS[key] = bl.simulate(scenario, backlash=backlash, drag=drag, **kw)
+        if scenario == "shift" or backlash is None:
+            _RUNS[key] = bl.simulate(scenario, backlash=backlash, drag=drag, **kw)
+        else:
+            shared = bl.model(scenario="tip_out", backlash=1.0, drag=drag).name
+            cm = ac.compile_model(bl.model(scenario=scenario, backlash=backlash, drag=drag, name=shared))
+            _RUNS[key] = ac.simulate(cm, bl.t_end_of(scenario) if t_end is None else t_end,
+                                     x0=bl.initial_state(scenario, backlash=backlash, drag=drag), **bl.SOLVER)
     return _RUNS[key]
 
 
@@ -195,8 +211,11 @@ def test_contact_is_lost_and_regained(scenario, final_flank):
 
 
 # -- impact torque against backlash size ----------------------------------------------------------------------------
-def test_impact_torque_grows_with_backlash():
-    sizes = (0.5, 1.0, 2.0)
+# CI: the nominal and the doubled backlash, with the zero-backlash run as the third point of the growth; slow: the
+# record's three sizes (0.5, 1, 2), the same checks
+@pytest.mark.parametrize("sizes", [(1.0, 2.0), pytest.param((0.5, 1.0, 2.0), marks=pytest.mark.slow)],
+                         ids=["1-2", "0.5-1-2"])
+def test_impact_torque_grows_with_backlash(sizes):
     def residual(res):
         work, stored, lost = energy_residual(res, "tip_out", True)
         return (work - stored - lost) / (abs(work) + abs(stored) + lost)
@@ -210,15 +229,19 @@ def test_impact_torque_grows_with_backlash():
         assert impacts[0] > bl.impact_torque(zero, e, REC.t_tip)
     # one compiled model with b as a runtime parameter: the nominal case is the direct run with backlash=1
     nominal = run("tip_out", 1.0)
+    i = sizes.index(1.0)
     for e in bl.CONTACTS:
-        assert df[f"impact {e}"][1] == pytest.approx(bl.impact_torque(nominal, e, REC.t_tip), rel=1e-3)
-    rates = list(df["clunk rate"])
-    assert all(b > a for a, b in zip(rates, rates[1:]))
+        assert df[f"impact {e}"][i] == pytest.approx(bl.impact_torque(nominal, e, REC.t_tip), rel=1e-3)
+    rates = [bl.clunk(zero, REC.t_tip)["peak driveline rate"]] + list(df["clunk rate"])
+    assert all(b > a for a, b in zip(rates, rates[1:])), rates
 
 
 # -- energy balance of every run -------------------------------------------------------------------------------------
+# without drag the contacts' balance is checked in CI by the shift without drag (and before the tip by
+# test_the_drag_preloads_the_idle_path); the full no-drag tip runs are slow
 @pytest.mark.parametrize("scenario", ["tip_in", "tip_out"])
-@pytest.mark.parametrize("backlash, drag", [(None, True), (0.0, True), (1.0, True), (1.0, False)])
+@pytest.mark.parametrize("backlash, drag", [(None, True), (0.0, True), (1.0, True),
+                                            pytest.param(1.0, False, marks=pytest.mark.slow)])
 def test_energy_balance(scenario, backlash, drag):
     res = run(scenario, backlash, drag=drag) if backlash == 1.0 else run(scenario, backlash, 0.7)
     work, stored, lost = energy_residual(res, scenario, backlash is not None)
@@ -324,14 +347,20 @@ def idle_hub_drag(res, i, k, gears):
 @pytest.mark.parametrize("scenario", ["tip_in", "tip_out"])
 def test_the_drag_preloads_the_idle_path(scenario):
     """Before the tip: the idle path's mesh torque is its hub's balance r (Q_drag - J_hub r a_out) (hub inertia
-    without the engaged idler, a_out from the run), and the drag puts it on the drive flank."""
+    without the engaged idler, a_out from the run), and the drag puts it on the drive flank. Without drag the run
+    stops at the tip (everything checked here is before it; the full no-drag runs are in the slow energy
+    balance), and its energy balance is checked here."""
     odd, even, k = gears_of(scenario)
     idle = 3 - k
     p, _, _ = plant(scenario)
     r = p.ratio1 if idle == 1 else p.ratio2
     J_hub = (p.J_hub1 if idle == 1 else p.J_hub2) - TR.gearbox.J_gear / r ** 2
     for drag in (True, False):
-        res = run(scenario, 1.0, drag=drag)
+        res = run(scenario, 1.0, drag=drag) if drag else run(scenario, 1.0, REC.t_tip, drag=False)
+        if not drag:
+            work, stored, lost = energy_residual(res, scenario, True)
+            assert lost > 0
+            assert abs(work - stored - lost) <= 2e-6 * (abs(work) + abs(stored) + lost), (work, stored, lost)
         i = int(np.searchsorted(res.t, 0.1))
         a_out = (res["output.w"][i + 1] - res["output.w"][i - 1]) / (res.t[i + 1] - res.t[i - 1])
         Q = idle_hub_drag(res, i, idle, (odd, even)) if drag else 0.0
@@ -345,7 +374,30 @@ def test_the_drag_preloads_the_idle_path(scenario):
             assert expect > 0                   # the open clutch (drum faster than the idle hub) drives it
     # tip-out starts at full throttle, accelerating: without drag the idle path's inertia loads its coast flank
     if scenario == "tip_out":
-        assert bl.contact_state(run(scenario, 1.0, drag=False), f"dog{idle}")[0] == -1
+        assert bl.contact_state(run(scenario, 1.0, REC.t_tip, drag=False), f"dog{idle}")[0] == -1
+
+
+def test_runs_carry_their_own_parameter_values():
+    """The runs that share one compiled model (`run`) hold their own model's values: every runtime parameter of
+    the run equals what `bl.model(scenario, backlash, drag)` gives it, and the throttle levels and the contacts'
+    b and flank offsets differ between them (else this could not tell them apart)."""
+    from acausal.compiler.flatten import parameter_values
+    cases = [("tip_in", 0.0, 0.7, True), ("tip_out", 0.0, 0.7, True), ("tip_in", 1.0, None, True),
+             ("tip_out", 1.0, None, True), ("tip_in", 1.0, REC.t_tip, False), ("tip_out", 1.0, REC.t_tip, False)]
+    seen = []
+    for scenario, backlash, t_end, drag in cases:
+        res = run(scenario, backlash, t_end, drag=drag)
+        own = {k: v for k, (v, _) in parameter_values(bl.model(scenario=scenario, backlash=backlash,
+                                                                 drag=drag)).items() if isinstance(v, float)}
+        assert "path1.b" in res.params and "throttle.u0" in res.params
+        for k, v in own.items():
+            if k in res.params:
+                assert res.params[k] == v, (scenario, backlash, drag, k)
+        assert (res.params["throttle.u0"], res.params["throttle.u1"]) == bl.throttles(scenario)
+        want = bl.backlash_params(backlash, scenario, drag=drag)
+        assert {k: res.params[k] for k in want} == want
+        seen.append((drag, tuple(res.params[k] for k in ("throttle.u0", *sorted(want)))))
+    assert len(set(seen)) == len(seen)              # distinct within each compiled model (drag, no drag)
 
 
 def test_contact_changes_are_located_events():
