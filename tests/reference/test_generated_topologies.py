@@ -31,7 +31,9 @@ Known limit, outside the drawn ranges: a normal force amplitude below 1e-12 fn_m
 with a torque of about 1e-61 N*m at t = 0 chatters at t = 0: the sticking decision changes within 1e-63 s,
 below the resolution of the event instants. The generator draws amplitudes of 0 or >= 1e-12.
 
-CI runs 250 derandomised cases (a fixed, reproducible sequence, about 1.5 min); `-m slow` runs 600 random ones.
+CI runs 100 derandomised cases (a fixed, reproducible sequence, about 30 s; every coupling, ground and source
+kind and the invalid-parameter path occur in it, checked in the test on the cases it ran); `-m slow` runs 250
+derandomised cases and 600 random ones.
 """
 
 from __future__ import annotations
@@ -315,9 +317,36 @@ _SETTINGS = dict(deadline=None, derandomize=True, suppress_health_check=[HealthC
                  database=None, print_blob=True)
 
 
+N_CI = 100                       # derandomised cases in CI
+
+
+def test_generated_topologies(hang_guard):
+    """N_CI derandomised cases; the cases run cover every coupling and ground kind, the Speed source, chains of
+    1 to 4 inertias, valid and invalid cases (checked on the cases themselves after they ran)."""
+    ran = []
+
+    @settings(max_examples=N_CI, **_SETTINGS)
+    @given(case=cases())
+    def one(case):
+        ran.append(case)
+        _check(case, hang_guard)
+
+    one()
+    assert len(ran) >= N_CI
+    couplings = {c["kind"] for case in ran for c in case["couplings"]}
+    grounds = {g["kind"] for case in ran for g in case["grounds"]}
+    assert couplings == {"SpringDamper", "ElastoBacklash", "IdealGear", "LossyGear", "Clutch"}, couplings
+    assert grounds == {"SpringDamper", "ElastoBacklash", "Clutch", "Brake"}, grounds
+    assert {len(case["inertias"]) for case in ran} == {1, 2, 3, 4}
+    assert any(case["speed"] is not None for case in ran) and any(case["torques"] for case in ran)
+    invalid = [case for case in ran if case["invalid"] is not None]
+    assert 0 < len(invalid) < len(ran)
+
+
+@pytest.mark.slow
 @settings(max_examples=250, **_SETTINGS)
 @given(case=cases())
-def test_generated_topologies(case, hang_guard):
+def test_generated_topologies_derandomised_250(case, hang_guard):
     _check(case, hang_guard)
 
 
