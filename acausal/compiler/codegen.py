@@ -22,7 +22,7 @@ from .hoist import hoist
 from .ir import Assign, LinearBlock, NumericBlock, NumericModel, ReducedSystem
 from .jacobian import _stage_jacobian, _Zeros
 from .observed import _observed_source
-from .relations import _REL, TMID, Relations, segment_time
+from .relations import _REL, TMID, Relations, segment_time, segment_time_of
 from .stages import LinearStage, NewtonStage
 from .symbolic import resolve_dependent, safe_diff
 
@@ -71,11 +71,23 @@ def _substitute(red: ReducedSystem, base: dict, constant: set, tspecs: list, con
     A spec is ("linear"|"newton", item, expressions over the work-vector slots). `conditions` False (the
     model has no relation or floor(), `has_conditions`) skips `segment_time`."""
     val = dict(base)
+    pending = set(base) if conditions else set()     # known values (bound inputs) not yet made final
 
     def sub(e):
+        for s_ in e.free_symbols & pending:
+            val[s_] = segment_time(val[s_], constant, tspecs)
+            pending.discard(s_)
         m = {s: val[s] for s in e.free_symbols if s in val}
-        e = e.xreplace(m) if m else e
-        return segment_time(e, constant, tspecs) if conditions else e
+        if not conditions:
+            return e.xreplace(m) if m else e
+        # The substituted values are final (their own conditions on time already rewritten), so only the
+        # conditions written in e itself can become new conditions on time: search e, not e substituted.
+        try:
+            own = e.atoms(*_REL, se.floor)
+        except TypeError:
+            return segment_time(e.xreplace(m) if m else e, constant, tspecs)
+        e2 = e.xreplace(m) if m else e
+        return segment_time_of(e2, {a.xreplace(m) for a in own} if m else own, constant, tspecs)
 
     specs = []
     for it in red.rhs_items:

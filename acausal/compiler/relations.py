@@ -25,6 +25,12 @@ def segment_time(expr, constant: set, specs: list):
         atoms = expr.atoms(*_REL, se.floor)
     except TypeError:
         return expr
+    return segment_time_of(expr, atoms, constant, specs)
+
+
+def segment_time_of(expr, atoms, constant: set, specs: list):
+    """`segment_time` for the relations and floor() calls `atoms` of expr (a caller that knows which of
+    expr's atoms can be new saves the search through the whole expression)."""
     if not atoms:
         return expr
     m = {}
