@@ -65,3 +65,15 @@ def test_peers_script_smallest_sizes(capsys):
     from scipy.integrate import solve_ivp
     sol = solve_ivp(peers._chain_numpy_rhs(3), (0.0, 1.0), np.zeros(6), method="DOP853", rtol=1e-12, atol=1e-14)
     assert peers.chain_error(sol.y[:, -1], peers.chain_exact(3)) < 1e-9
+
+
+def test_jit_segments_script_on_msl_first(capsys):
+    """The compiled and the Python RK45 segments on msl.first: the same steps, the end states to round-off."""
+    import pytest
+    from acausal.simulate.jit import numba_available
+    if not numba_available():
+        pytest.skip("numba is not installed")
+    _load("jit_segments").main(["--only", "msl.first", "--repeat", "1"])
+    row = next(line.split() for line in capsys.readouterr().out.splitlines() if line.startswith("msl.first"))
+    assert row[2] == row[4] and int(row[2]) > 100                   # steps: Python / compiled
+    assert float(row[row.index("d(x") + 2]) < 1e-9

@@ -1,0 +1,136 @@
+"""The compiled RK45 segments (acausal.simulate.jit) against the Python segments, on every bundled model whose
+RUN method is RK45 (the default), with its RUN settings.
+
+Per model: solver steps and events on both paths, the largest difference of the final states (relative to
+the larger of the state's nominal value and its magnitude), the largest difference of the event instants,
+the warm wall time of each path (second run in the process, best of --repeat), their ratio and the real-time
+factor on the compiled path. Then, per model, the cost of one evaluation of [x' | guards | relations]
+(with the torn linear loops) called from the kernel, with and without the parameter-only terms hoisted
+(acausal.compiler.hoist), when --eval is given.
+
+    python benchmarks/jit_segments.py [--repeat 2] [--eval] [--only dct_shift msl.coupled_clutches]
+"""
+
+from __future__ import annotations
+
+import argparse
+import importlib
+import os
+import pkgutil
+import sys
+import time
+from pathlib import Path
+
+import numpy as np
+
+ROOT = Path(__file__).resolve().parent.parent
+if str(ROOT) not in sys.path:
+    sys.path.insert(0, str(ROOT))
+
+
+def bundled():
+    import acausal.models as models
+    for info in pkgutil.walk_packages(models.__path__, "acausal.models."):
+        if info.ispkg or ".params" in info.name:
+            continue
+        mod = importlib.import_module(info.name)
+        if hasattr(mod, "model") and hasattr(mod, "RUN"):
+            yield info.name.split(".", 2)[-1], mod
+
+
+def compare(name, mod, repeat):
+    import acausal as ac
+    from acausal.cli import simulate_kwargs
+    opts = simulate_kwargs(mod)
+    t_end = opts.pop("t_end")
+    if opts.get("method", "RK45") != "RK45":
+        print(f"{name:30s} RUN method {opts['method']}: the compiled segments are RK45 only", flush=True)
+        return
+    cm = ac.compile_model(mod.model())
+    out = {}
+    for jit in ("0", "1"):
+        os.environ["ACAUSAL_JIT"] = jit
+        ac.simulate(cm, t_end, **opts)
+        best, res = np.inf, None
+        for _ in range(repeat):
+            t0 = time.perf_counter()
+            res = ac.simulate(cm, t_end, **opts)
+            best = min(best, time.perf_counter() - t0)
+        out[jit] = (res, best)
+    os.environ.pop("ACAUSAL_JIT", None)
+    (a, wa), (b, wb) = out["0"], out["1"]
+    names = cm.numeric.state_names
+    fa = np.array([a[n][-1] for n in names])
+    fb = np.array([b[n][-1] for n in names])
+    scale = np.maximum(np.abs(fa), np.asarray(cm.runtime.state_nominal, dtype=float))
+    ea, eb = [e.t for e in a.events], [e.t for e in b.events]
+    dt = max([abs(x - y) for x, y in zip(ea, eb)], default=0.0)
+    span = t_end - opts.get("t_start", 0.0)
+    print(f"{name:30s} steps {a.stats['nsteps']:7d} / {b.stats['nsteps']:7d}  events {len(ea):4d} / {len(eb):4d}"
+          f"  d(event t) {dt:8.1e}  d(x end) {np.max(np.abs(fa - fb) / scale):8.1e}"
+          f"  wall {wa:7.3f} / {wb:7.3f} s  {wa / wb:5.1f}x  rtf {span / wb:8.1f}x"
+          f"  segments compiled {b.stats.get('segments_compiled')}, Python {b.stats.get('segments_python')}",
+          flush=True)
+
+
+def evaluation_cost(name, mod):
+    """Microseconds per evaluation of [x' | guards] from the kernel, with and without hoisting."""
+    import acausal as ac
+    from numba import njit
+    from acausal.compiler import codegen
+    from acausal.simulate import _jit_kernels as K
+    from acausal.simulate.evaluator import RhsEvaluator, parameter_vector
+    from acausal.simulate.jit import JitSegments, applicability
+
+    @njit
+    def loop(n, W, fin, st, st_k, st_off, st_slots, buf, out, y):
+        for _ in range(n):
+            K.evaluate(0.1, y, W, fin, st, st_k, st_off, st_slots, buf, out)
+
+    real = codegen.hoist
+    figs = []
+    for label, fn in (("hoisted", real), ("not hoisted", lambda lists, params: (lists, []))):
+        codegen.hoist = fn
+        try:
+            cm = ac.compile_model(mod.model(), cache=False)
+        finally:
+            codegen.hoist = real
+        if applicability(cm) is not None:
+            return
+        num = cm.numeric
+        d0 = np.concatenate([np.array(cm.runtime.discrete_start, dtype=float), np.zeros(num.n_relations)])
+        ev = RhsEvaluator(cm, parameter_vector(cm, None), {}, d0)
+        j = JitSegments(cm, ev)
+        y = np.asarray(cm.runtime.state_nominal, dtype=float).copy()
+        args = (ev.W, j.fin, j.st, j.st_k, j.st_off, j.st_slots, np.zeros(j.fin[3]), np.zeros(j.fin[2]), y)
+        loop(10, *args)
+        n = 20000
+        t0 = time.perf_counter()
+        loop(n, *args)
+        figs.append(f"{label} {(time.perf_counter() - t0) / n * 1e6:6.2f} us ({len(num.hoisted_names)} terms)")
+    print(f"  {name:28s} one evaluation: " + ", ".join(figs), flush=True)
+
+
+def main(argv=None):
+    ap = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
+    ap.add_argument("--repeat", type=int, default=2)
+    ap.add_argument("--eval", action="store_true", help="also the cost of one evaluation, hoisted or not")
+    ap.add_argument("--only", nargs="*")
+    args = ap.parse_args(argv)
+    from acausal.simulate.jit import numba_available
+    if not numba_available():
+        print("numba is not installed: nothing to compare")
+        return 0
+    print("model                          steps Python / compiled, events, largest differences, warm wall "
+          "Python / compiled")
+    mods = [(n, m) for n, m in bundled() if not args.only or n in args.only]
+    for name, mod in mods:
+        compare(name, mod, args.repeat)
+    if args.eval:
+        for name, mod in mods:
+            evaluation_cost(name, mod)
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())
