@@ -11,7 +11,8 @@ bends towards 0), Brent's method on the dense output (the algorithm of scipy's b
 
 The model's functions are the LLVM functions symengine compiled for it (`Lambdify(backend="llvm")`); a
 kernel calls them through their addresses (`call_llvm`), so nothing is compiled per model: the kernels are
-compiled once per installation.
+compiled once per installation. Division follows IEEE arithmetic (error_model="numpy": x / 0 is inf or
+NaN, as in the C of scipy's brentq and in numpy), never a Python exception.
 """
 
 from __future__ import annotations
@@ -69,7 +70,7 @@ def call_llvm(typingctx, fptr, out, inp, user):
     return sig, codegen
 
 
-@njit(cache=True)
+@njit(cache=True, error_model="numpy")
 def _solve(v, k):
     """Solve A z = b in place, A = v[:k*k] row-major, b = v[k*k:k*k+k] (the solution replaces b): the
     arithmetic of `acausal.compiler.stages._small_solve` (partial pivoting, first largest pivot). False when
@@ -126,7 +127,7 @@ def _solve(v, k):
     return True
 
 
-@njit(cache=True)
+@njit(cache=True, error_model="numpy")
 def evaluate(t, y, W, fin, st, st_k, st_off, st_slots, buf, out):
     """[x' | guards | relations] at (t, y) into `out`: the linear stages, then the final function. W is the
     work vector [t, t_mid | x | u | p | d | z]; fin = (address, user data); st: (n_stages, 2) addresses and
@@ -146,14 +147,14 @@ def evaluate(t, y, W, fin, st, st_k, st_off, st_slots, buf, out):
     return True
 
 
-@njit(cache=True)
+@njit(cache=True, error_model="numpy")
 def _guard_values(out, gk, gv0, gz, g):
     for i in range(gk.size):
         v = out[gk[i]] - gv0[i]
         g[i] = v if v != 0.0 else gz[i]
 
 
-@njit(cache=True)
+@njit(cache=True, error_model="numpy")
 def _dense(Q, t_old, h, y_old, tt, y):
     x = (tt - t_old) / h
     x2 = x * x
@@ -163,7 +164,7 @@ def _dense(Q, t_old, h, y_old, tt, y):
         y[i] = h * (Q[i, 0] * x + Q[i, 1] * x2 + Q[i, 2] * x3 + Q[i, 3] * x4) + y_old[i]
 
 
-@njit(cache=True)
+@njit(cache=True, error_model="numpy")
 def _guard_at(tt, k, Q, t_old, h, y_old, yb, W, fin, st, st_k, st_off, st_slots, buf, out, gk, gv0, gz):
     """Guard k on the dense output at tt (NaN where a stage is singular)."""
     _dense(Q, t_old, h, y_old, tt, yb)
@@ -173,7 +174,7 @@ def _guard_at(tt, k, Q, t_old, h, y_old, yb, W, fin, st, st_k, st_off, st_slots,
     return v if v != 0.0 else gz[k]
 
 
-@njit(cache=True)
+@njit(cache=True, error_model="numpy")
 def _root(k, direction, a, b, ga, gb, Q, t_old, h, y_old, yb, W, fin, st, st_k, st_off, st_slots, buf, out, gk, gv0, gz):
     """Brent's method for guard k on (a, b) with the end values ga, gb (scipy's brentq, xtol = rtol = 4 eps,
     100 iterations), then moved just past the crossing (at most 64 ulps towards b, as
@@ -253,7 +254,7 @@ def _root(k, direction, a, b, ga, gb, Q, t_old, h, y_old, yb, W, fin, st, st_k, 
     return root
 
 
-@njit(cache=True)
+@njit(cache=True, error_model="numpy")
 def _active(ga, gb, gdir, i):
     up = ga[i] <= 0 and gb[i] >= 0
     down = ga[i] >= 0 and gb[i] <= 0
@@ -261,7 +262,7 @@ def _active(ga, gb, gdir, i):
     return (up and d > 0) or (down and d < 0) or ((up or down) and d == 0)
 
 
-@njit(cache=True)
+@njit(cache=True, error_model="numpy")
 def _curved(ga, gm, gb):
     for i in range(ga.size):
         dev = abs(gm[i] - 0.5 * (ga[i] + gb[i]))
@@ -271,12 +272,12 @@ def _curved(ga, gm, gb):
     return False
 
 
-@njit(cache=True)
+@njit(cache=True, error_model="numpy")
 def _rms(v):
     return math.sqrt(np.dot(v, v)) / v.size ** 0.5
 
 
-@njit(cache=True)
+@njit(cache=True, error_model="numpy")
 def segment(W, fin, st, st_k, st_off, st_slots, y0, t0, t_bound, rtol, atol, max_step, h_in,
             gk, gv0, gz, gdir, teval, teval_i, T_out, Y_out, n_out, y_end, t_hit):
     """Integrate from (t0, y0) towards t_bound until the first guard crossing, as
