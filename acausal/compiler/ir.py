@@ -398,7 +398,8 @@ class NumericModel:
 
     Made by `codegen.generate`; read by the simulator (`acausal.simulate`) and `linearize`.
 
-    Work vector layout W = [t, t_mid | x | u_external | p | d | z], z being the unknowns of numeric blocks.
+    Work vector layout W = [t, t_mid | x | u_external | p | d | z | h], z being the unknowns of numeric blocks,
+    h the parameter-only terms (`acausal.compiler.hoist`): after setting p, call `prepare(W)` to fill them.
     `rhs(W)` returns [x' | guards]. The generated docstring lists the state order.
     """
 

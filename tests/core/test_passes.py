@@ -375,6 +375,7 @@ def test_reduce_system_differentiates_the_gear_constraint():
     xs, us, ps, ds, zs = num.slices()
     defaults = {"ja.J": 0.1, "jb.J": 2.0, "gear.ratio": 4.0}
     W[ps] = [defaults.get(n, 0.0) for n in num.param_names]
+    num.prepare(W)                                   # the parameter-only terms of the new parameters
     dx = dict(zip(num.state_names, num.evaluate(W)[:2]))
     speed = [n for n in num.state_names if n.endswith(".w")][0]
     expected = {"jb.w": 4.0 * 3.0 / (0.1 * 16 + 2.0), "ja.w": 16.0 * 3.0 / (0.1 * 16 + 2.0)}[speed]
