@@ -2,6 +2,7 @@
 
     python benchmarks/shift_15dof.py                 # every case, best of 2 warm runs
     python benchmarks/shift_15dof.py --only combined_34_hydraulic --repeat 1
+    python benchmarks/shift_15dof.py --only combined_34_hydraulic --repeat 1 --method RK45   # another method
 
 Each case is compiled once (not timed), then simulated `--repeat` times from its quasi-static start; the
 real-time factor is simulated time / wall time of the integration (`res.stats["wall_time"]`, the best run).
@@ -26,7 +27,7 @@ CASES = {
 }
 
 
-def run_case(name: str, repeat: int) -> tuple:
+def run_case(name: str, repeat: int, method: str | None = None) -> tuple:
     """(states, steps, events, simulated time, best wall time, real-time factor) of one case."""
     spec = CASES[name]
     if spec is None:
@@ -36,6 +37,8 @@ def run_case(name: str, repeat: int) -> tuple:
         scenario, shift, act = spec
         cm = ac.compile_model(s15.model(scenario=scenario, shift=shift, sync_actuation=act))
         t_end, x0, opts = s15.t_end_of(scenario), s15.initial_state(scenario, shift), s15.run_options()
+    if method:
+        opts = dict(opts, method=method)
     best = None
     for _ in range(repeat):
         res = ac.simulate(cm, t_end, x0=x0, **opts)
@@ -49,6 +52,7 @@ def main(argv=None) -> list:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--only", nargs="*", default=list(CASES), help=f"cases: {', '.join(CASES)}")
     ap.add_argument("--repeat", type=int, default=2)
+    ap.add_argument("--method", default=None, help="instead of each case's RUN method (e.g. RK45, BDF)")
     args = ap.parse_args(argv)
     rows = []
     print(f"{'case':24s} {'states':>6s} {'steps':>7s} {'events':>6s} {'t_end [s]':>9s} {'wall [s]':>9s} "
@@ -56,7 +60,7 @@ def main(argv=None) -> list:
     for name in args.only:
         if name not in CASES:
             ap.error(f"unknown case {name!r}: one of {', '.join(CASES)}")
-        row = run_case(name, args.repeat)
+        row = run_case(name, args.repeat, args.method)
         rows.append((name, *row))
         n, steps, events, t_end, wall, rtf = row
         print(f"{name:24s} {n:6d} {steps:7d} {events:6d} {t_end:9.2f} {wall:9.2f} {rtf:7.3f}", flush=True)
