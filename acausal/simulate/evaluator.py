@@ -140,6 +140,23 @@ class RhsEvaluator:
         self.keep_last = bool(num.n_guards or num.n_relations)
         self.dense_jac = False
         self.last_key, self.last_full = None, None
+        self._kfull = None                       # the stages and final function in one machine-code call
+
+    def attach_kernel(self, cm):
+        """Evaluate the torn loops and the final function in one call of the compiled kernel
+        (`acausal.simulate.jit.kernel_evaluator`) instead of the Python stages; for models with run-time
+        stages where the compiled segments apply."""
+        if self.num.stages and not self.input_fns:
+            from .jit import kernel_evaluator
+            self._kfull = kernel_evaluator(cm, self.W)
+
+    def _evaluate(self, t, x):
+        """[x' | guards] at (t, x), W loaded (the kernel's buffer or the Python stages' new array)."""
+        if self._kfull is not None:
+            out = self._kfull(t, x)
+            if out is not None:
+                return out
+        return self.num.evaluate(self.load(t, x))
 
     def set_discrete(self, d):
         self.W[self.ds] = d
@@ -160,20 +177,20 @@ class RhsEvaluator:
 
     def full(self, t, x):
         """[x' | guards] at (t, x)."""
-        W = self.load(t, x)
         if self.fast:
+            W = self.load(t, x)
             self.num.final.unsafe_real(W, self.out)
             return self.out.copy()
-        return self.num.evaluate(W)
+        return self._evaluate(t, x).copy()
 
     def __call__(self, t, x):
         self.nfev += 1
-        W = self.load(t, x)
         if self.fast:
+            W = self.load(t, x)
             self.num.final.unsafe_real(W, self.out)
             full = self.out
         else:
-            full = self.num.evaluate(W)
+            full = self._evaluate(t, x)
         if self.keep_last:                       # guards at the same point reuse this evaluation
             self.last_key = (t, x.tobytes())
             self.last_full = full.copy()
@@ -199,16 +216,16 @@ class RhsEvaluator:
     def jac_values(self, t, x):
         """The compiled Jacobian's values on its pattern (num.jac_rows, num.jac_cols)."""
         self.njev += 1
-        W = self.load(t, x)
         if self.num.stages:
-            self.num.evaluate(W)
+            self._evaluate(t, x)                 # the loops' unknowns into W
+        W = self.load(t, x)
         return self.num.jac_fun(W)
 
     def jac(self, t, x):
         self.njev += 1
-        W = self.load(t, x)
         if self.num.stages:
-            self.num.evaluate(W)
+            self._evaluate(t, x)                 # the loops' unknowns into W
+        W = self.load(t, x)
         J = self.num.jacobian(W)
         if self.dense_jac and hasattr(J, "toarray"):
             J = J.toarray()                     # LSODA takes dense matrices only

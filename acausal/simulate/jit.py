@@ -76,29 +76,53 @@ def _address(f):
     return ctypes.cast(cfun, ctypes.c_void_p).value, user.value or 0
 
 
+def _model_arrays(cm):
+    """(fin, st, st_k, st_off, st_slots, keep): the kernel's description of the model's functions (keep: the
+    compiled functions whose addresses these are; they must outlive every call)."""
+    num = cm.numeric
+    keep = [num.final] + [s.Ab for s in num.stages]
+    fp, fu = _address(num.final)
+    n_out = num.n_states + num.n_guards + num.n_relations
+    ks = [len(s.slots) for s in num.stages]
+    buf = max([k * k + k for k in ks], default=1)
+    fin = np.array([fp, fu, n_out, buf], dtype=np.int64)
+    st = np.array([_address(s.Ab) for s in num.stages], dtype=np.int64).reshape(-1, 2)
+    st_k = np.array(ks, dtype=np.int64)
+    st_off = np.cumsum([0] + ks[:-1]).astype(np.int64) if ks else np.zeros(0, dtype=np.int64)
+    st_slots = (np.concatenate([np.asarray(s.slots, dtype=np.int64) for s in num.stages])
+                if ks else np.zeros(0, dtype=np.int64))
+    return fin, st, st_k, st_off, st_slots, keep
+
+
+def kernel_evaluator(cm, W):
+    """full(t, x) -> [x' | guards | relations] (a buffer, overwritten by the next call) with the run-time linear
+    stages and the final function in one machine-code call on the work vector W, or None where a stage's
+    matrix is singular (the caller then runs the Python stages, which decide). For the implicit methods' and
+    the event loop's single evaluations of models with torn loops."""
+    K = _kernels()
+    fin, st, st_k, st_off, st_slots, keep = _model_arrays(cm)
+    buf, out = np.zeros(int(fin[3])), np.zeros(int(fin[2]))
+    evaluate = K.evaluate
+
+    def full(t, x):
+        x = np.ascontiguousarray(x, dtype=float)
+        return out if evaluate(float(t), x, W, fin, st, st_k, st_off, st_slots, buf, out) else None
+    full.keep = keep
+    return full
+
+
 class JitSegments:
     """A `solve_segment` stand-in bound to one model evaluator (`RhsEvaluator`): same arguments, same result
     fields. It runs the kernel when every terminal event is a guard of the event loop (with `slot`, `v0`,
-    `zero`, `direction`) and the other event functions only count steps; otherwise `solve_segment`.
+    `zero`, `direction`) and the other event functions only count steps (they have `calls`, incremented per
+    call); otherwise `solve_segment`.
 
     `stats` counts the segments run in the kernel and on the Python path."""
 
     def __init__(self, cm, ev):
-        from .events import _StepCounter
-        self._counter_type = _StepCounter
-        num = cm.numeric
         self.ev = ev
-        self._keep = [num.final] + [s.Ab for s in num.stages]      # the addresses live as long as these
-        fp, fu = _address(num.final)
-        n_out = num.n_states + num.n_guards + num.n_relations
-        ks = [len(s.slots) for s in num.stages]
-        buf = max([k * k + k for k in ks], default=1)
-        self.fin = np.array([fp, fu, n_out, buf], dtype=np.int64)
-        self.st = np.array([_address(s.Ab) for s in num.stages], dtype=np.int64).reshape(-1, 2)
-        self.st_k = np.array(ks, dtype=np.int64)
-        self.st_off = np.cumsum([0] + ks[:-1]).astype(np.int64) if ks else np.zeros(0, dtype=np.int64)
-        self.st_slots = (np.concatenate([np.asarray(s.slots, dtype=np.int64) for s in num.stages])
-                         if ks else np.zeros(0, dtype=np.int64))
+        # the addresses live as long as _keep
+        self.fin, self.st, self.st_k, self.st_off, self.st_slots, self._keep = _model_arrays(cm)
         self.stats = {"kernel": 0, "python": 0, "samples": 0}
 
     def __call__(self, fun, t_span, y0, method="RK45", *, rtol=1e-3, atol=1e-6, max_step=np.inf, events=None,
@@ -108,7 +132,7 @@ class JitSegments:
         others = [g for g in events if not getattr(g, "terminal", False)]
         if (method != "RK45" or (guards and not sample_guards)
                 or not all(hasattr(g, "slot") for g in guards)
-                or not all(isinstance(g, self._counter_type) for g in others)):
+                or not all(hasattr(g, "calls") for g in others)):      # step counters (events._StepCounter)
             return self._python(fun, t_span, y0, method, rtol, atol, max_step, events, t_eval, sample_guards)
         got = self._kernel(t_span, y0, rtol, atol, max_step, guards, t_eval)
         if got is None:

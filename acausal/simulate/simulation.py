@@ -107,6 +107,8 @@ def simulate(cm, t_end: float, *, t_start: float = 0.0, x0: dict | None = None, 
     num = cm.numeric
     d0 = np.concatenate([np.array(cm.runtime.discrete_start, dtype=float), np.zeros(num.n_relations)])
     ev = RhsEvaluator(cm, p, input_fns, d0)
+    if num.stages and jit_applicability(cm) is None:
+        ev.attach_kernel(cm)               # torn loops and final function in one machine-code call
     tev0 = time_event_times(cm, p, t_start, t_end)
     ev.W[1] = 0.5 * (t_start + (tev0[0] if tev0 else t_end))
     try:
