@@ -16,7 +16,8 @@ blocks are linear (no Newton block) and that have no external inputs (Python fun
 integrator runs. `ACAUSAL_JIT=0` switches it off.
 
 The kernels are compiled once per installation (a few seconds) and cached on disk; nothing is compiled per
-model.
+model. `kernel_evaluator` gives the same evaluation (torn loops, then the final function) for single calls
+from Python: the implicit methods' right-hand side on models with torn loops.
 """
 
 from __future__ import annotations
