@@ -172,3 +172,33 @@ def test_energy_balance_on_the_kernel():
     dE = 0.5 * 0.01 * (w1[-1] ** 2 - w1[0] ** 2) + 0.5 * 0.02 * (w2[-1] ** 2 - w2[0] ** 2)
     work = trap(p_src)
     assert abs(work - dE - trap(p_loss)) < 2e-4 * abs(work)
+
+
+def test_kernel_evaluation_for_the_implicit_methods(monkeypatch):
+    """BDF on a model with a torn clutch loop (the 4-DOF powertrain): its right-hand-side calls through the
+    kernel (`RhsEvaluator.attach_kernel`) give the Python stages' values bit for bit (the small solves are
+    the same arithmetic), so the whole run is identical; and single evaluations agree at random states."""
+    from acausal.cli import simulate_kwargs
+    from acausal.models import dct_powertrain_4dof as mod
+    from acausal.simulate.evaluator import RhsEvaluator, parameter_vector
+    cm = ac.compile_model(mod.model())
+    assert cm.numeric.stages and applicability(cm) is None
+    kw = simulate_kwargs(mod)
+    kw.pop("t_end")
+    assert kw["method"] == "BDF"
+    monkeypatch.setenv("ACAUSAL_JIT", "0")
+    a = ac.simulate(cm, 0.3, **kw)
+    monkeypatch.setenv("ACAUSAL_JIT", "1")
+    b = ac.simulate(cm, 0.3, **kw)
+    assert a.stats["nfev"] == b.stats["nfev"] and a.stats["nsteps"] == b.stats["nsteps"] > 10
+    np.testing.assert_array_equal(a.x, b.x)
+    num = cm.numeric
+    d0 = np.concatenate([np.array(cm.runtime.discrete_start, dtype=float), np.zeros(num.n_relations)])
+    py, ker = (RhsEvaluator(cm, parameter_vector(cm, None), {}, d0) for _ in range(2))
+    ker.attach_kernel(cm)
+    assert ker._kfull is not None and py._kfull is None
+    rng = np.random.default_rng(3)
+    nom = np.asarray(cm.runtime.state_nominal, dtype=float)
+    for _ in range(20):
+        x = rng.normal(size=num.n_states) * nom
+        np.testing.assert_array_equal(ker.full(0.1, x), py.full(0.1, x))
