@@ -9,6 +9,7 @@ factor on the compiled path. Then, per model, the cost of one evaluation of [x' 
 (acausal.compiler.hoist), when --eval is given.
 
     python benchmarks/jit_segments.py [--repeat 2] [--eval] [--only dct_shift msl.coupled_clutches]
+    python benchmarks/jit_segments.py --first-call      # the kernels' one-time compile, and loading them
 """
 
 from __future__ import annotations
@@ -111,11 +112,45 @@ def evaluation_cost(name, mod):
     print(f"  {name:28s} one evaluation: " + ", ".join(figs), flush=True)
 
 
+FIRST = """
+import time
+t0 = time.perf_counter()
+import acausal as ac
+from acausal.library.rotational import Damper, Fixed, Inertia, Torque
+m = ac.Model("first_call")
+src, j1 = m.add(Torque("src", tau=1.0)), m.add(Inertia("j1", J=0.01))
+d, g = m.add(Damper("d", d=0.05)), m.add(Fixed("g"))
+m.connect(src.flange, j1.flange_a); m.connect(j1.flange_b, d.flange_a); m.connect(d.flange_b, g.flange)
+cm = ac.compile_model(m)
+t1 = time.perf_counter()
+res = ac.simulate(cm, 1.0, x0={"j1.w": 0.0})
+t2 = time.perf_counter()
+assert res.stats["segments_compiled"] > 0
+print(f"{t1 - t0:.2f} {t2 - t1:.2f}")
+"""
+
+
+def first_call():
+    """Wall time of the first simulation in a fresh process with an empty numba cache (the kernels are
+    compiled), then in a second fresh process with that cache (they are loaded)."""
+    import subprocess
+    import tempfile
+    with tempfile.TemporaryDirectory() as tmp:
+        env = dict(os.environ, NUMBA_CACHE_DIR=tmp, ACAUSAL_CACHE_DIR=tmp)
+        for label in ("empty numba cache", "numba cache from the run before"):
+            out = subprocess.run([sys.executable, "-c", FIRST], env=env, capture_output=True, text=True,
+                                 check=True).stdout.split()
+            print(f"first simulation of a process, {label}: {float(out[1]):.2f} s "
+                  f"(import and compile of a 2-state model before it: {float(out[0]):.2f} s)", flush=True)
+
+
 def main(argv=None):
     ap = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
     ap.add_argument("--repeat", type=int, default=2)
     ap.add_argument("--eval", action="store_true", help="also the cost of one evaluation, hoisted or not")
     ap.add_argument("--only", nargs="*")
+    ap.add_argument("--first-call", action="store_true",
+                    help="only the first simulation of a fresh process, with an empty and a warm numba cache")
     args = ap.parse_args(argv)
     from acausal.simulate.jit import numba_available
     if not numba_available():
@@ -123,6 +158,9 @@ def main(argv=None):
         return 0
     print("model                          steps Python / compiled, events, largest differences, warm wall "
           "Python / compiled")
+    if args.first_call:
+        first_call()
+        return 0
     mods = [(n, m) for n, m in bundled() if not args.only or n in args.only]
     for name, mod in mods:
         compare(name, mod, args.repeat)
