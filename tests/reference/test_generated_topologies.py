@@ -708,3 +708,26 @@ def test_generated_regression(name, hang_guard):
     with hang_guard(CASE_TIMEOUT):
         outcome, detail = run_case(REGRESSIONS[name])
     assert outcome == "simulated", detail
+
+
+# Found by the slow derandomised run (session 5), and rejected by the code of session 4 too: two clutches
+# holding two geared inertias to ground (a rank-deficient stuck pair, split by minimum norm) while a spring
+# loads them. When the load reaches the pair's capacity, one clutch breaks away, the other still holds the
+# gear, so the first sticks again at once: ChatteringError at t = 0.0629 s. The physical answer is that both
+# break away together; the event loop's combination search only tries the elements that switched.
+REDUNDANT_STUCK_PAIR = {
+    'inertias': [{'J': 1.0, 'w0': 1.0}, {'J': 1.0, 'w0': 0.0}, {'J': 1.0, 'w0': 0.0}],
+    'couplings': [{'kind': 'SpringDamper', 'c': 10.0, 'd': 0.0}, {'kind': 'IdealGear', 'ratio': -2.0}],
+    'grounds': [{'at': 1, 'kind': 'Clutch', 'fn_max': 1.0, 'mu_pos': ((0.0, 0.5), (50.0, 0.5)),
+                 'signal': {'amplitude': 0.0, 'f': 1.0, 'phase': 0.0, 'offset': 1.0}},
+                {'at': 2, 'kind': 'Clutch', 'fn_max': 1.0, 'mu_pos': ((0.0, 0.5), (50.0, 0.5)),
+                 'signal': {'amplitude': 0.0, 'f': 1.0, 'phase': 0.0, 'offset': 1.0}}],
+    'torques': [], 'speed': None, 'invalid': None}
+
+
+@pytest.mark.xfail(strict=True, reason="known limitation: a redundant stuck pair breaks away one clutch at a "
+                   "time and chatters (see REDUNDANT_STUCK_PAIR)")
+def test_redundant_stuck_pair_breaks_away_together(hang_guard):
+    with hang_guard(CASE_TIMEOUT):
+        outcome, detail = run_case(REDUNDANT_STUCK_PAIR)
+    assert outcome == "simulated", detail
