@@ -57,14 +57,15 @@ def hoist(expr_lists, params: set, start: int = 0):
         args = e.args
         if isinstance(e, (se.Add, se.Mul)):
             const = [a for a in args if info[a][0]]
-            rest = [done[a] for a in args if not info[a][0]]
+            others = [a for a in args if not info[a][0]]
+            rest = [done[a] for a in others]
             if len(const) > 1:
                 group = e.func(*const)          # the parameter-only terms of a sum or product, together
                 _info(group)
                 if worth(group):
                     return e.func(*([slot(group)] + rest))
             new_args = [slot(a) if worth(a) else a for a in const] + rest
-            changed = any(n is not a for n, a in zip(new_args, const + [a for a in args if not info[a][0]]))
+            changed = any(n is not a for n, a in zip(new_args, const + others))
             return e.func(*new_args) if changed else e
         new_args = [slot(a) if worth(a) else done[a] for a in args]
         if all(n is a for n, a in zip(new_args, args)):

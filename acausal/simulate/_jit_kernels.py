@@ -24,30 +24,14 @@ from llvmlite import ir
 from numba import njit, types
 from numba.extending import intrinsic
 
-SAFETY, MIN_FACTOR, MAX_FACTOR = 0.9, 0.2, 10.0
-EXPONENT = -1.0 / 5.0
-EPS = float(np.finfo(float).eps)
-REFINE_DEPTH = 5
-GRID = 1 << REFINE_DEPTH          # inner samples lie on the dyadic points of the step, at most GRID - 1 of them
+from .crossings import REFINE_DEPTH
+# the Dormand-Prince tableau, dense-output matrix and step-control constants of the Python segments
+from .segment import _EXPONENT as EXPONENT, A, B, C, E, MAX_FACTOR, MIN_FACTOR, P, SAFETY
 
-C = np.array([0.0, 1 / 5, 3 / 10, 4 / 5, 8 / 9, 1.0])
-A = np.array([
-    [0, 0, 0, 0, 0],
-    [1 / 5, 0, 0, 0, 0],
-    [3 / 40, 9 / 40, 0, 0, 0],
-    [44 / 45, -56 / 15, 32 / 9, 0, 0],
-    [19372 / 6561, -25360 / 2187, 64448 / 6561, -212 / 729, 0],
-    [9017 / 3168, -355 / 33, 46732 / 5247, 49 / 176, -5103 / 18656]])
-B = np.array([35 / 384, 0, 500 / 1113, 125 / 192, -2187 / 6784, 11 / 84])
-E = np.array([-71 / 57600, 0, 71 / 16695, -71 / 1920, 17253 / 339200, -22 / 525, 1 / 40])
-P = np.array([
-    [1, -8048581381 / 2820520608, 8663915743 / 2820520608, -12715105075 / 11282082432],
-    [0, 0, 0, 0],
-    [0, 131558114200 / 32700410799, -68118460800 / 10900136933, 87487479700 / 32700410799],
-    [0, -1754552775 / 470086768, 14199869525 / 1410260304, -10690763975 / 1880347072],
-    [0, 127303824393 / 49829197408, -318862633887 / 49829197408, 701980252875 / 199316789632],
-    [0, -282668133 / 205662961, 2019193451 / 616988883, -1453857185 / 822651844],
-    [0, 40617522 / 29380423, -110615467 / 29380423, 69997945 / 29380423]])
+EPS = float(np.finfo(float).eps)
+GRID = 1 << REFINE_DEPTH          # inner samples lie on the dyadic points of the step, at most GRID - 1 of them
+C = np.asarray(C, dtype=float)    # numba freezes these module-level arrays into the kernels as constants
+A, B, E, P = (np.asarray(M, dtype=float) for M in (A, B, E, P))
 
 # kernel status codes
 REACHED, EVENT, TOO_SMALL, FULL, UNSOLVED = 0, 1, -1, 2, 3
@@ -291,7 +275,6 @@ def segment(W, fin, st, st_k, st_off, st_slots, y0, t0, t_bound, rtol, atol, max
     reached with h_in = the returned |h|), UNSOLVED (a stage's matrix was singular: nothing is trusted)."""
     n = y0.size
     m = gk.size
-    nout = out_size = 0
     out = np.empty(fin[2])
     buf = np.empty(max(fin[3], 1))
     yb = np.empty(n)
@@ -444,7 +427,6 @@ def segment(W, fin, st, st_k, st_off, st_slots, y0, t0, t_bound, rtol, atol, max
             have[0] = True
             have[GRID] = True
             if t > t_old:
-                top = 0
                 stack[0, 0], stack[0, 1], stack[0, 2] = 0, GRID, REFINE_DEPTH
                 top = 1
                 while top > 0:

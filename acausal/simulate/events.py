@@ -193,7 +193,6 @@ class HybridRunner:
     def __init__(self, cm, ev, p, *, method, rtol, atol, max_step, t_eval, max_events, chatter_window,
                  chatter_count, progress=False):
         self.cm, self.ev, self.p = cm, ev, p
-        self._reinit_fns: dict = {}                   # reinit expression -> compiled (symbols, function)
         self.method, self.rtol, self.atol, self.max_step = method, rtol, atol, max_step
         self.t_eval = t_eval
         self.max_events = max_events
@@ -539,10 +538,11 @@ class HybridRunner:
             obs = self.ev.num.observed_function()(Wm, None)
         # compiled, not substituted: symengine leaves sign(atan2(number, number)) unevaluated, and it
         # evaluates x / |x| as x * |x|^-1, which is not exactly +-1
-        fn = self._reinit_fns.get(expr)
+        memo = self.cm._memo.setdefault("reinit_functions", {})     # expression -> (symbols, function)
+        fn = memo.get(expr)
         if fn is None:
             syms = sorted(expr.free_symbols, key=lambda s_: s_.name)
-            fn = self._reinit_fns[expr] = (syms, se.Lambdify(syms or [se.Symbol("_")], [expr], backend="lambda"))
+            fn = memo[expr] = (syms, se.Lambdify(syms or [se.Symbol("_")], [expr], backend="lambda"))
         syms, f = fn
         args = [float(np.asarray(obs[s_.name]).ravel()[0]) for s_ in syms] or [0.0]
         return float(np.asarray(f(args)).ravel()[0])

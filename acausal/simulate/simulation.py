@@ -107,7 +107,8 @@ def simulate(cm, t_end: float, *, t_start: float = 0.0, x0: dict | None = None, 
     num = cm.numeric
     d0 = np.concatenate([np.array(cm.runtime.discrete_start, dtype=float), np.zeros(num.n_relations)])
     ev = RhsEvaluator(cm, p, input_fns, d0)
-    if num.stages and jit_applicability(cm) is None:
+    jit_reason = jit_applicability(cm)     # None: the compiled kernels apply (acausal.simulate.jit)
+    if num.stages and jit_reason is None:
         ev.attach_kernel(cm)               # torn loops and final function in one machine-code call
     tev0 = time_event_times(cm, p, t_start, t_end)
     ev.W[1] = 0.5 * (t_start + (tev0[0] if tev0 else t_end))
@@ -136,10 +137,10 @@ def simulate(cm, t_end: float, *, t_start: float = 0.0, x0: dict | None = None, 
     runner = HybridRunner(cm, ev, p, method=method, rtol=rtol, atol=atol, max_step=max_step, t_eval=t_eval,
                           max_events=max_events, chatter_window=chatter_window, chatter_count=chatter_count,
                           progress=progress)
-    jit_reason = None
     if method == "RK45":
         runner.segment_solver = solve_segment      # RK45's arithmetic without solve_ivp's overhead
-        jit_reason = jit_applicability(cm) if not progress else "a progress bar was asked for"
+        if progress and jit_reason is None:
+            jit_reason = "a progress bar was asked for"
         if jit_reason is None:
             runner.segment_solver = JitSegments(cm, ev)     # the same in machine code
     out = runner.run(t_start, t_end, x)
@@ -156,7 +157,7 @@ def simulate(cm, t_end: float, *, t_start: float = 0.0, x0: dict | None = None, 
         stats["segments_compiled"] = runner.segment_solver.stats["kernel"]
         stats["segments_python"] = runner.segment_solver.stats["python"]
         stats["guard_samples"] = runner.segment_solver.stats["samples"]     # inner samples of the steps
-    elif jit_reason is not None:
+    elif method == "RK45" and jit_reason is not None:
         stats["jit_fallback"] = jit_reason          # why the RK45 segments ran in Python
     params_dict = dict(zip(cm.runtime.parameters, p))
     disc = {n: Drows[i] for i, n in enumerate(num.discrete_names) if not n.startswith("__")}

@@ -21,9 +21,10 @@ from scipy.integrate import RK45
 
 import acausal as ac
 from acausal.cli import simulate_kwargs
-from acausal.library.rotational import Clutch, Damper, Fixed, Inertia, Torque
 from acausal.simulate import crossings
 from acausal.simulate.events import HybridRunner, _vector_evaluator
+import b4
+from b4 import stick_slip
 
 
 # -- the pieces -----------------------------------------------------------------------------------------
@@ -93,22 +94,6 @@ def test_crossing_rule_is_solve_ivps():
 
 # -- same answers on whole runs -------------------------------------------------------------------------
 
-def _stick_slip():
-    """Benchmark B4 (benchmarks/peers.py): two inertias, a stick-slip clutch with a normal-force ramp."""
-    m = ac.Model("stick_slip")
-    src = m.add(Torque("src", tau=4.0 + 30.0 * ac.sin(2 * ac.pi * 5.0 * ac.t)))
-    j1, j2 = m.add(Inertia("j1", J=0.01)), m.add(Inertia("j2", J=0.02))
-    clutch = m.add(Clutch("clutch", mu_pos=((0.0, 0.30),), peak=0.35 / 0.30, cgeo=0.1, fn_max=500.0,
-                          f_normalized=ac.Min(ac.t / 1.0, 1.0)))
-    load, fixed = m.add(Damper("load", d=0.05)), m.add(Fixed("fixed"))
-    m.connect(src.flange, j1.flange_a)
-    m.connect(j1.flange_b, clutch.flange_a)
-    m.connect(clutch.flange_b, j2.flange_a)
-    m.connect(j2.flange_b, load.flange_a)
-    m.connect(load.flange_b, fixed.flange)
-    return ac.compile_model(m)
-
-
 def _run(monkeypatch, cm, t_end, per_guard, **kw):
     """simulate(), recording every segment's guard functions; per_guard: with their shared evaluator
     removed (the per-guard reference path). Returns (result, [guard lists], shared-evaluator calls)."""
@@ -168,13 +153,13 @@ def test_stick_slip_b4_identical(monkeypatch, method, n_points):
     """B4 on the lean RK45 segments (default) and on scipy's RK45 class (events.integrate), with and
     without output points (which add a non-terminal step counter to the event functions): identical to
     the per-guard path, and still the benchmark's six clutch switches and final speed (benchmarks/README)."""
-    res, guards = _compare(monkeypatch, _stick_slip(), 1.0, method=method, x0={"j1.w": 100.0, "j2.w": 0.0},
+    res, guards = _compare(monkeypatch, stick_slip(), 1.0, method=method, x0={"j1.w": 100.0, "j2.w": 0.0},
                            rtol=1e-6, atol=1e-8, n_points=n_points)
     if n_points:
         assert len(res.t) >= n_points
     switches = sorted({round(float(e.t), 5) for e in res.events if e.component == "clutch" and e.t > 0})
-    assert np.allclose(switches, (0.58725, 0.61077, 0.74183, 0.79075, 0.81722, 0.92744), atol=2e-5)
-    assert abs(res["j1.w"][-1] - 70.178203) / 70.178203 < 1e-5
+    assert np.allclose(switches, b4.SWITCHES, atol=2e-5)
+    assert abs(res["j1.w"][-1] - b4.W_END) / b4.W_END < 1e-5
     # the data the guards carry is what they compute: slot into [x' | guards | relations], direction up
     num = res._compiled.numeric
     for funs in guards:

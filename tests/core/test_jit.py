@@ -16,13 +16,13 @@ import numpy as np
 import pytest
 
 import acausal as ac
-from acausal.library.rotational import Clutch, Damper, Fixed, Inertia, Spring, Torque
+from acausal.library.rotational import Fixed, Inertia, Spring, Torque
 from acausal.simulate.jit import applicability, numba_available
+import b4
+from b4 import stick_slip
 
 pytestmark = pytest.mark.skipif(not numba_available(), reason="numba is not installed")
 
-B4_W_END = 70.178203                                   # the shared benchmark README's reference values
-B4_SWITCHES = (0.58725, 0.61077, 0.74183, 0.79075, 0.81722, 0.92744)
 
 
 def _both(monkeypatch, cm, t_end, **kw):
@@ -60,30 +60,15 @@ def _same_run(cm, a, b, rtol=1e-7):
         assert _runs(a.modes[comp]) == _runs(b.modes[comp]), comp
 
 
-def _b4():
-    m = ac.Model("stick_slip")
-    src = m.add(Torque("src", tau=4.0 + 30.0 * ac.sin(2 * ac.pi * 5.0 * ac.t)))
-    j1, j2 = m.add(Inertia("j1", J=0.01)), m.add(Inertia("j2", J=0.02))
-    clutch = m.add(Clutch("clutch", mu_pos=((0.0, 0.30),), peak=0.35 / 0.30, cgeo=0.1, fn_max=500.0,
-                          f_normalized=ac.Min(ac.t / 1.0, 1.0)))
-    load, fixed = m.add(Damper("load", d=0.05)), m.add(Fixed("fixed"))
-    m.connect(src.flange, j1.flange_a)
-    m.connect(j1.flange_b, clutch.flange_a)
-    m.connect(clutch.flange_b, j2.flange_a)
-    m.connect(j2.flange_b, load.flange_a)
-    m.connect(load.flange_b, fixed.flange)
-    return ac.compile_model(m)
-
-
 def test_stick_slip_same_as_python_and_reference(monkeypatch):
-    cm = _b4()
+    cm = stick_slip()
     kw = dict(x0={"j1.w": 100.0, "j2.w": 0.0}, rtol=1e-6, atol=1e-8)
     a, b = _both(monkeypatch, cm, 1.0, **kw)
     _same_run(cm, a, b)
     switches = sorted({round(float(e.t), 5) for e in b.events if e.component == "clutch" and e.t > 0})
-    assert switches == list(B4_SWITCHES)
-    assert abs(b["j1.w"][-1] - B4_W_END) < 1e-5 * B4_W_END       # global error at rtol = 1e-6
-    assert abs(b["j2.w"][-1] - B4_W_END) < 1e-5 * B4_W_END
+    assert switches == list(b4.SWITCHES)
+    assert abs(b["j1.w"][-1] - b4.W_END) < 1e-5 * b4.W_END       # global error at rtol = 1e-6
+    assert abs(b["j2.w"][-1] - b4.W_END) < 1e-5 * b4.W_END
 
 
 def test_coupled_clutches_same_as_python(monkeypatch):
@@ -159,7 +144,7 @@ def test_not_applicable_runs_python_and_says_why():
 
 def test_energy_balance_on_the_kernel():
     """B4 on the compiled segments: source work = kinetic energy change + clutch and damper losses."""
-    cm = _b4()
+    cm = stick_slip()
     res = ac.simulate(cm, 1.0, x0={"j1.w": 100.0, "j2.w": 0.0}, rtol=1e-8, atol=1e-10, n_points=20001)
     assert res.stats["segments_compiled"] > 0
     t = res.t

@@ -15,8 +15,9 @@ import pytest
 from scipy.integrate import RK45, solve_ivp
 
 import acausal as ac
-from acausal.library.rotational import Clutch, Damper, Fixed, Inertia, Torque
 from acausal.simulate.segment import solve_segment
+import b4
+from b4 import stick_slip
 
 
 def test_decay_and_event_instant_closed_form():
@@ -76,22 +77,6 @@ def test_other_methods_are_refused():
         solve_segment(lambda t, y: -y, (0.0, 1.0), [1.0], method="BDF")
 
 
-def stick_slip():
-    """Benchmark B4 (benchmarks/peers.py): two inertias, a stick-slip clutch with a normal-force ramp."""
-    m = ac.Model("stick_slip")
-    src = m.add(Torque("src", tau=4.0 + 30.0 * ac.sin(2 * ac.pi * 5.0 * ac.t)))
-    j1, j2 = m.add(Inertia("j1", J=0.01)), m.add(Inertia("j2", J=0.02))
-    clutch = m.add(Clutch("clutch", mu_pos=((0.0, 0.30),), peak=0.35 / 0.30, cgeo=0.1, fn_max=500.0,
-                          f_normalized=ac.Min(ac.t / 1.0, 1.0)))
-    load, fixed = m.add(Damper("load", d=0.05)), m.add(Fixed("fixed"))
-    m.connect(src.flange, j1.flange_a)
-    m.connect(j1.flange_b, clutch.flange_a)
-    m.connect(clutch.flange_b, j2.flange_a)
-    m.connect(j2.flange_b, load.flange_a)
-    m.connect(load.flange_b, fixed.flange)
-    return ac.compile_model(m)
-
-
 def test_stick_slip_same_as_the_solve_ivp_event_loop(monkeypatch):
     """B4 on the lean RK45 segments (method="compiled" falls back to them, the default runs them; the
     compiled segments of acausal.simulate.jit are switched off here, tests/core/test_jit.py compares them)
@@ -113,8 +98,8 @@ def test_stick_slip_same_as_the_solve_ivp_event_loop(monkeypatch):
     assert np.allclose(a["j1.w"], b["j1.w"], rtol=1e-12, atol=1e-9)
     assert b.stats["nfev"] == a.stats["nfev"]
     switches = sorted({round(float(e.t), 5) for e in b.events if e.component == "clutch" and e.t > 0})
-    assert np.allclose(switches, (0.58725, 0.61077, 0.74183, 0.79075, 0.81722, 0.92744), atol=2e-5)
-    assert abs(b["j1.w"][-1] - 70.178203) / 70.178203 < 1e-5
+    assert np.allclose(switches, b4.SWITCHES, atol=2e-5)
+    assert abs(b["j1.w"][-1] - b4.W_END) / b4.W_END < 1e-5
 
 
 def test_stick_slip_energy_balance():
