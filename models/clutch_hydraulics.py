@@ -37,7 +37,7 @@ SCENARIOS = {
     "ramp": dict(command1=("ramp", 1.4), command2=("ramp", 1.4), t_start=(0.05, 0.35), ramp_duration=0.25),  # 3.19
 }
 
-RUN = dict(t_end=0.5, method="Radau", rtol=1e-6, max_step=2e-3,
+RUN = dict(t_end=0.5, method="BDF", rtol=1e-6, max_step=2e-3,
            # at rest: spools on their lower stops, pistons pressed into their seats by the return-spring preload
            x0={"vfs1.spool.s": HYDRAULICS.vfs.s_min, "vfs2.spool.s": HYDRAULICS.vfs.s_min,
                "clutch1.piston.s": -HYDRAULICS.clutch1.F_rs0 / HYDRAULICS.clutch1.c_stop,

@@ -35,6 +35,8 @@ A, B, E, P = (np.asarray(M, dtype=float) for M in (A, B, E, P))
 
 # kernel status codes
 REACHED, EVENT, TOO_SMALL, FULL, UNSOLVED = 0, 1, -1, 2, 3
+# dense-output kinds
+RK, BDF = 0, 1
 
 
 @intrinsic
@@ -149,9 +151,26 @@ def _dense(Q, t_old, h, y_old, tt, y):
 
 
 @njit(cache=True, error_model="numpy")
-def _guard_at(tt, k, Q, t_old, h, y_old, yb, W, fin, st, st_k, st_off, st_slots, buf, out, gk, gv0, gz):
+def _interp(kind, Q, t_old, h, y_old, tt, y):
+    """The dense output of one step at tt into y. kind RK45: the quartic of Q (n x 4) on (t_old, t_old + h);
+    kind BDF: the backward-difference interpolant of Q = D[:order + 1] (rows) through t_old, t_old - h, ...,
+    t_old - order h (t_old is then the step's end, as in bdf._BDFDenseOutput)."""
+    if kind == RK:
+        _dense(Q, t_old, h, y_old, tt, y)
+        return
+    for i in range(y.size):
+        y[i] = Q[0, i]
+    p = 1.0
+    for j in range(1, Q.shape[0]):
+        p *= (tt - t_old + h * (j - 1)) / (h * j)
+        for i in range(y.size):
+            y[i] += Q[j, i] * p
+
+
+@njit(cache=True, error_model="numpy")
+def _guard_at(kind, tt, k, Q, t_old, h, y_old, yb, W, fin, st, st_k, st_off, st_slots, buf, out, gk, gv0, gz):
     """Guard k on the dense output at tt (NaN where a stage is singular)."""
-    _dense(Q, t_old, h, y_old, tt, yb)
+    _interp(kind, Q, t_old, h, y_old, tt, yb)
     if not evaluate(tt, yb, W, fin, st, st_k, st_off, st_slots, buf, out):
         return np.nan
     v = out[gk[k]] - gv0[k]
@@ -159,7 +178,7 @@ def _guard_at(tt, k, Q, t_old, h, y_old, yb, W, fin, st, st_k, st_off, st_slots,
 
 
 @njit(cache=True, error_model="numpy")
-def _root(k, direction, a, b, ga, gb, Q, t_old, h, y_old, yb, W, fin, st, st_k, st_off, st_slots, buf, out, gk, gv0, gz):
+def _root(kind, k, direction, a, b, ga, gb, Q, t_old, h, y_old, yb, W, fin, st, st_k, st_off, st_slots, buf, out, gk, gv0, gz):
     """Brent's method for guard k on (a, b) with the end values ga, gb (scipy's brentq, xtol = rtol = 4 eps,
     100 iterations), then moved just past the crossing (at most 64 ulps towards b, as
     `crossings.past_crossing`)."""
@@ -217,7 +236,7 @@ def _root(k, direction, a, b, ga, gb, Q, t_old, h, y_old, yb, W, fin, st, st_k, 
             elif xcur == b:
                 fcur = gb
             else:
-                fcur = _guard_at(xcur, k, Q, t_old, h, y_old, yb, W, fin, st, st_k, st_off, st_slots, buf, out,
+                fcur = _guard_at(kind, xcur, k, Q, t_old, h, y_old, yb, W, fin, st, st_k, st_off, st_slots, buf, out,
                                  gk, gv0, gz)
         root = xcur
     # just past the crossing
@@ -231,7 +250,7 @@ def _root(k, direction, a, b, ga, gb, Q, t_old, h, y_old, yb, W, fin, st, st_k, 
         elif r == b:
             v = gb
         else:
-            v = _guard_at(r, k, Q, t_old, h, y_old, yb, W, fin, st, st_k, st_off, st_slots, buf, out, gk, gv0, gz)
+            v = _guard_at(kind, r, k, Q, t_old, h, y_old, yb, W, fin, st, st_k, st_off, st_slots, buf, out, gk, gv0, gz)
         if (d > 0 and v > 0) or (d < 0 and v < 0) or r >= b:
             return r
         r = np.nextafter(r, b)
@@ -259,6 +278,61 @@ def _curved(ga, gm, gb):
 @njit(cache=True, error_model="numpy")
 def _rms(v):
     return math.sqrt(np.dot(v, v)) / v.size ** 0.5
+
+
+@njit(cache=True, error_model="numpy")
+def _scan(kind, Q, t_old, hh, y_old, t, g_old, g_new, gm, tg, have, stack, yb, W, fin, st, st_k, st_off, st_slots,
+          buf, out, gk, gv0, gz, gdir, t_hit):
+    """The guards inside the step from t_old to t (values g_old, g_new at its ends): the midpoint, halved again
+    where a guard bends towards 0 (`crossings`), then Brent's root of the first active guard on the first
+    sub-interval with a crossing. Returns (guard index, its crossing instant), (-1, t) when none crosses,
+    (-2, t) when a stage's matrix is singular. t_hit[1] counts the samples."""
+    m = gk.size
+    have[:] = False
+    tg[0] = t_old
+    tg[GRID] = t
+    gm[0] = g_old
+    gm[GRID] = g_new
+    have[0] = True
+    have[GRID] = True
+    if t > t_old:
+        stack[0, 0], stack[0, 1], stack[0, 2] = 0, GRID, REFINE_DEPTH
+        top = 1
+        while top > 0:
+            top -= 1
+            lo, hi, depth = stack[top, 0], stack[top, 1], stack[top, 2]
+            mid = (lo + hi) // 2
+            tm = 0.5 * (tg[lo] + tg[hi])
+            if not (tg[lo] < tm < tg[hi]):
+                continue
+            tg[mid] = tm
+            _interp(kind, Q, t_old if kind == RK else t, hh, y_old, tm, yb)
+            if not evaluate(tm, yb, W, fin, st, st_k, st_off, st_slots, buf, out):
+                return -2, t
+            _guard_values(out, gk, gv0, gz, gm[mid])
+            t_hit[1] += 1.0
+            have[mid] = True
+            if depth > 1 and _curved(gm[lo], gm[mid], gm[hi]):
+                stack[top, 0], stack[top, 1], stack[top, 2] = lo, mid, depth - 1
+                stack[top + 1, 0], stack[top + 1, 1], stack[top + 1, 2] = mid, hi, depth - 1
+                top += 2
+    ia = 0
+    for ib in range(1, GRID + 1):
+        if not have[ib]:
+            continue
+        best_t = np.inf
+        best_k = -1
+        for k in range(m):
+            if _active(gm[ia], gm[ib], gdir, k):
+                r = _root(kind, k, gdir[k], tg[ia], tg[ib], gm[ia, k], gm[ib, k], Q, t_old if kind == RK else t, hh,
+                          y_old, yb, W, fin, st, st_k, st_off, st_slots, buf, out, gk, gv0, gz)
+                if r < best_t:
+                    best_t = r
+                    best_k = k
+        if best_k >= 0:
+            return best_k, best_t
+        ia = ib
+    return -1, t
 
 
 @njit(cache=True, error_model="numpy")
@@ -418,56 +492,15 @@ def segment(W, fin, st, st_k, st_off, st_slots, y0, t0, t_bound, rtol, atol, max
         hh = t - t_old
         t_stop = t
         if m:
-            # the inner samples: the midpoint, halved again where a guard bends towards 0
-            have[:] = False
-            tg[0] = t_old
-            tg[GRID] = t
-            gm[0] = g_old
-            gm[GRID] = g_new
-            have[0] = True
-            have[GRID] = True
-            if t > t_old:
-                stack[0, 0], stack[0, 1], stack[0, 2] = 0, GRID, REFINE_DEPTH
-                top = 1
-                while top > 0:
-                    top -= 1
-                    lo, hi, depth = stack[top, 0], stack[top, 1], stack[top, 2]
-                    mid = (lo + hi) // 2
-                    tm = 0.5 * (tg[lo] + tg[hi])
-                    if not (tg[lo] < tm < tg[hi]):
-                        continue
-                    tg[mid] = tm
-                    _dense(Q, t_old, hh, y_old, tm, yb)
-                    if not evaluate(tm, yb, W, fin, st, st_k, st_off, st_slots, buf, out):
-                        return UNSOLVED, n_out, t_old, h_abs, nfev, nsteps, -1, teval_i
-                    _guard_values(out, gk, gv0, gz, gm[mid])
-                    t_hit[1] += 1.0
-                    have[mid] = True
-                    if depth > 1 and _curved(gm[lo], gm[mid], gm[hi]):
-                        stack[top, 0], stack[top, 1], stack[top, 2] = lo, mid, depth - 1
-                        stack[top + 1, 0], stack[top + 1, 1], stack[top + 1, 2] = mid, hi, depth - 1
-                        top += 2
-            ia = 0
-            for ib in range(1, GRID + 1):
-                if not have[ib]:
-                    continue
-                best_t = np.inf
-                best_k = -1
-                for k in range(m):
-                    if _active(gm[ia], gm[ib], gdir, k):
-                        r = _root(k, gdir[k], tg[ia], tg[ib], gm[ia, k], gm[ib, k], Q, t_old, hh, y_old, yb, W, fin, st,
-                                  st_k, st_off, st_slots, buf, out, gk, gv0, gz)
-                        if r < best_t:
-                            best_t = r
-                            best_k = k
-                if best_k >= 0:
-                    fired = best_k
-                    t_stop = best_t
-                    _dense(Q, t_old, hh, y_old, t_stop, y_end)
-                    y = y_end.copy()
-                    status = EVENT
-                    break
-                ia = ib
+            fired_k, t_stop = _scan(RK, Q, t_old, hh, y_old, t, g_old, g_new, gm, tg, have, stack, yb, W, fin, st,
+                                    st_k, st_off, st_slots, buf, out, gk, gv0, gz, gdir, t_hit)
+            if fired_k == -2:
+                return UNSOLVED, n_out, t_old, h_abs, nfev, nsteps, -1, teval_i
+            if fired_k >= 0:
+                fired = fired_k
+                _dense(Q, t_old, hh, y_old, t_stop, y_end)
+                y = y_end.copy()
+                status = EVENT
             g_old[:] = g_new
         if not use_teval:
             T_out[n_out] = t_stop

@@ -31,6 +31,7 @@ from ..compiler.stages import LinearStage
 from .segment import SegmentResult, solve_segment
 
 _KERNELS = None
+_BDF_KERNELS = None
 
 
 def _kernels():
@@ -39,6 +40,19 @@ def _kernels():
         from . import _jit_kernels
         _KERNELS = _jit_kernels
     return _KERNELS
+
+
+def _bdf_kernels():
+    global _BDF_KERNELS
+    if _BDF_KERNELS is None:
+        from . import _jit_bdf
+        _BDF_KERNELS = _jit_bdf
+    return _BDF_KERNELS
+
+
+def _is_bdf(method) -> bool:
+    from .bdf import BDF
+    return method == "BDF" or method is BDF
 
 
 def numba_available() -> bool:
@@ -120,25 +134,35 @@ class JitSegments:
 
     `stats` counts the segments run in the kernel and on the Python path."""
 
-    def __init__(self, cm, ev):
+    def __init__(self, cm, ev, integrate=None):
+        self.cm = cm
         self.ev = ev
+        self._integrate = integrate     # the Python path of the other methods (events.integrate)
         # the addresses live as long as _keep
         self.fin, self.st, self.st_k, self.st_off, self.st_slots, self._keep = _model_arrays(cm)
         self.stats = {"kernel": 0, "python": 0, "samples": 0}
+        self._jac = None                # the BDF kernel's Jacobian description, on first use
 
     def __call__(self, fun, t_span, y0, method="RK45", *, rtol=1e-3, atol=1e-6, max_step=np.inf, events=None,
-                 t_eval=None, sample_guards=False):
+                 t_eval=None, sample_guards=False, **options):
         events = list(events or ())
         guards = [g for g in events if getattr(g, "terminal", False)]
         others = [g for g in events if not getattr(g, "terminal", False)]
-        if (method != "RK45" or (guards and not sample_guards)
+        bdf = _is_bdf(method)
+        if ((method != "RK45" and not bdf) or (guards and not sample_guards)
+                or (bdf and set(options) - {"jac_pattern", "jac_values"})
                 or not all(hasattr(g, "slot") for g in guards)
                 or not all(hasattr(g, "calls") for g in others)):      # step counters (events._StepCounter)
-            return self._python(fun, t_span, y0, method, rtol, atol, max_step, events, t_eval, sample_guards)
-        got = self._kernel(t_span, y0, rtol, atol, max_step, guards, t_eval)
+            return self._python(fun, t_span, y0, method, rtol, atol, max_step, events, t_eval, sample_guards,
+                                options)
+        if bdf:
+            got = self._bdf_kernel(t_span, y0, rtol, atol, max_step, guards, t_eval)
+        else:
+            got = self._kernel(t_span, y0, rtol, atol, max_step, guards, t_eval)
         if got is None:
-            return self._python(fun, t_span, y0, method, rtol, atol, max_step, events, t_eval, sample_guards)
-        status, T, Y, fired, y_hit, nfev, nsteps, t_hit = got
+            return self._python(fun, t_span, y0, method, rtol, atol, max_step, events, t_eval, sample_guards,
+                                options)
+        status, T, Y, fired, y_hit, nfev, nsteps, t_hit = got[:8]
         self.stats["kernel"] += 1
         ev = self.ev
         ev.nfev += nfev
@@ -155,12 +179,84 @@ class JitSegments:
         message = {0: "The solver successfully reached the end of the integration interval.",
                    1: "A termination event occurred.",
                    -1: "Required step size is less than spacing between numbers."}[status]
-        return SegmentResult(T, Y, t_events, y_events, status, message, nfev)
+        res = SegmentResult(T, Y, t_events, y_events, status, message, nfev)
+        if bdf:
+            res.njev, res.nlu = got[8], got[9]
+        return res
 
-    def _python(self, fun, t_span, y0, method, rtol, atol, max_step, events, t_eval, sample_guards):
+    def _python(self, fun, t_span, y0, method, rtol, atol, max_step, events, t_eval, sample_guards, options):
         self.stats["python"] += 1
-        return solve_segment(fun, t_span, y0, method, rtol=rtol, atol=atol, max_step=max_step, events=events,
-                             t_eval=t_eval, sample_guards=sample_guards)
+        if method == "RK45":
+            return solve_segment(fun, t_span, y0, method, rtol=rtol, atol=atol, max_step=max_step, events=events,
+                                 t_eval=t_eval, sample_guards=sample_guards)
+        return self._integrate(fun, t_span, y0, method=method, rtol=rtol, atol=atol, max_step=max_step, events=events,
+                         t_eval=t_eval, sample_guards=sample_guards, **options)
+
+    def _jacobian(self):
+        """(jac, rows, cols, group of each column, number of groups) for the BDF kernel: the compiled Jacobian's
+        address where it is an LLVM function of the work vector, else (0, 0) and forward differences grouped
+        by structurally orthogonal columns of its pattern (every entry where there is no pattern)."""
+        if self._jac is None:
+            from .bdf import _column_groups
+            num = self.cm.numeric
+            n = num.n_states
+            if num.jac_rows is None:
+                rows, cols = np.repeat(np.arange(n), n), np.tile(np.arange(n), n)
+            else:
+                rows, cols = np.asarray(num.jac_rows), np.asarray(num.jac_cols)
+            rows, cols = rows.astype(np.int64), cols.astype(np.int64)
+            jac = np.zeros(2, dtype=np.int64)
+            if num.jac_rows is not None and _is_llvm(num.jac_fun):
+                jac[:] = _address(num.jac_fun)
+                self._keep.append(num.jac_fun)
+            key = np.unique(rows * max(n, 1) + cols)
+            group, n_groups = _column_groups(n, key // max(n, 1), key % max(n, 1))
+            self._jac = (jac, rows, cols, np.asarray(group, dtype=np.int64), int(n_groups))
+        return self._jac
+
+    def _bdf_kernel(self, t_span, y0, rtol, atol, max_step, guards, t_eval):
+        K = _bdf_kernels()
+        jac, jrows, jcols, jgroup, n_groups = self._jacobian()
+        t0, t1 = float(t_span[0]), float(t_span[1])
+        y = np.array(y0, dtype=float)
+        n = y.size
+        atol = np.ascontiguousarray(np.broadcast_to(np.asarray(atol, dtype=float), (n,)))
+        gk = np.array([g.slot for g in guards], dtype=np.int64)
+        gv0 = np.array([g.v0 for g in guards], dtype=float)
+        gz = np.array([g.zero for g in guards], dtype=float)
+        gdir = np.array([g.direction for g in guards], dtype=float)
+        te = np.zeros(0) if t_eval is None else np.ascontiguousarray(t_eval, dtype=float)
+        cap = max(te.size + 1, 1) if te.size else 512
+        T = np.empty(cap)
+        Y = np.empty((cap, n))
+        S = np.zeros(6)
+        S[K.S_FRESH] = 1.0
+        D = np.zeros((K.MAX_ORDER + 3, n))
+        J = np.zeros((n, n))
+        M = np.zeros((n, n))
+        piv = np.zeros(n, dtype=np.int64)
+        nz = np.zeros((n, n), dtype=np.int64)
+        cnt = np.zeros((n, 2), dtype=np.int64)
+        C = np.zeros(4, dtype=np.int64)
+        g_old = np.zeros(gk.size)
+        y_end = np.empty(n)
+        t_hit = np.zeros(2)
+        n_out, te_i, t = 0, 0, t0
+        while True:
+            status, n_out, t, fired, te_i = K.bdf_segment(
+                self.ev.W, self.fin, self.st, self.st_k, self.st_off, self.st_slots, y, t, t1, float(rtol), atol,
+                float(max_step), jac, jrows, jcols, jgroup, n_groups, S, D, J, M, piv, nz, cnt, C,
+                gk, gv0, gz, gdir, g_old, te, te_i, T, Y, n_out, y_end, t_hit)
+            if status == K.FULL:
+                T = np.concatenate([T, np.empty(T.size)])
+                Y = np.concatenate([Y, np.empty(Y.shape)])
+                continue
+            break
+        if status == K.UNSOLVED:
+            return None
+        self.stats["samples"] += int(t_hit[1])
+        return (int(status), T[:n_out].copy(), Y[:n_out].T.copy(), int(fired), y_end.copy(), int(C[K.C_FEV]),
+                int(C[K.C_STEPS]), float(t_hit[0]), int(C[K.C_JEV]), int(C[K.C_LU]))
 
     def _kernel(self, t_span, y0, rtol, atol, max_step, guards, t_eval):
         K = _kernels()

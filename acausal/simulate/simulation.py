@@ -17,7 +17,7 @@ from scipy.integrate import LSODA, OdeSolver
 from ..errors import SINGULAR_HINT, ModelError, SimulationError
 from .compiled import applicability, not_applicable_error, simulate_cvodes
 from .evaluator import RhsEvaluator, blocks_fn, input_functions, parameter_vector, time_event_times
-from .events import HybridRunner
+from .events import HybridRunner, integrate
 from .initial import initial_state
 from .jit import JitSegments, applicability as jit_applicability
 from .segment import solve_segment
@@ -143,6 +143,11 @@ def simulate(cm, t_end: float, *, t_start: float = 0.0, x0: dict | None = None, 
             jit_reason = "a progress bar was asked for"
         if jit_reason is None:
             runner.segment_solver = JitSegments(cm, ev)     # the same in machine code
+    elif method == "BDF":
+        if progress and jit_reason is None:
+            jit_reason = "a progress bar was asked for"
+        if jit_reason is None:
+            runner.segment_solver = JitSegments(cm, ev, integrate)     # acausal's BDF in machine code
     out = runner.run(t_start, t_end, x)
     T, X, Drows = out.t, out.x, out.discrete
     Wm = lambda: ev.work_matrix(T, X, Drows, out.t_mid)    # built when observed values are first needed
@@ -157,7 +162,7 @@ def simulate(cm, t_end: float, *, t_start: float = 0.0, x0: dict | None = None, 
         stats["segments_compiled"] = runner.segment_solver.stats["kernel"]
         stats["segments_python"] = runner.segment_solver.stats["python"]
         stats["guard_samples"] = runner.segment_solver.stats["samples"]     # inner samples of the steps
-    elif method == "RK45" and jit_reason is not None:
+    elif method in ("RK45", "BDF") and jit_reason is not None:
         stats["jit_fallback"] = jit_reason          # why the RK45 segments ran in Python
     params_dict = dict(zip(cm.runtime.parameters, p))
     disc = {n: Drows[i] for i, n in enumerate(num.discrete_names) if not n.startswith("__")}

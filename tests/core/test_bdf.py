@@ -736,11 +736,22 @@ def bdf_steps(monkeypatch):
     return steps
 
 
-def test_simulate_with_bdf_against_dop853(compiled_chain, chain_reference, bdf_steps):
+@pytest.mark.parametrize("jit", ["0", "1"])
+def test_simulate_with_bdf_against_dop853(compiled_chain, chain_reference, bdf_steps, monkeypatch, jit):
+    """method="BDF" on the Python BDF (ACAUSAL_JIT=0) and on its compiled segments (the default where they
+    apply, acausal.simulate.jit): both against DOP853."""
+    from acausal.simulate.jit import numba_available
+    if jit == "1" and not numba_available():
+        pytest.skip("numba is not installed")
+    monkeypatch.setenv("ACAUSAL_JIT", jit)
     rtol = 1e-8
     res = ac.simulate(compiled_chain, 0.5, method="BDF", rtol=rtol, atol=1e-3 * rtol, n_points=101)
     assert res.success, res.message
-    assert bdf_steps[0] > 0, "method='BDF' did not run acausal.simulate.bdf.BDF"
+    if jit == "0":
+        assert bdf_steps[0] > 0, "method='BDF' did not run acausal.simulate.bdf.BDF"
+    else:
+        assert bdf_steps[0] == 0 and res.stats["segments_compiled"] > 0
+        assert res.stats["nlu"] > 0
     assert res.stats["njev"] > 0
     assert len(compiled_chain.state_names) == 8
     for n in compiled_chain.state_names:

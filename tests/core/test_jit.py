@@ -160,9 +160,10 @@ def test_energy_balance_on_the_kernel():
 
 
 def test_kernel_evaluation_for_the_implicit_methods(monkeypatch):
-    """BDF on a model with a torn clutch loop (the 4-DOF powertrain): its right-hand-side calls through the
+    """Radau on a model with a torn clutch loop (the 4-DOF powertrain): its right-hand-side calls through the
     kernel (`RhsEvaluator.attach_kernel`) give the Python stages' values bit for bit (the small solves are
-    the same arithmetic), so the whole run is identical; and single evaluations agree at random states."""
+    the same arithmetic), so the whole run is identical; and single evaluations agree at random states.
+    (BDF runs its compiled segments there: test_bdf_segments_on_a_torn_loop.)"""
     from acausal.cli import simulate_kwargs
     from acausal.models import dct_powertrain_4dof as mod
     from acausal.simulate.evaluator import RhsEvaluator, parameter_vector
@@ -171,6 +172,7 @@ def test_kernel_evaluation_for_the_implicit_methods(monkeypatch):
     kw = simulate_kwargs(mod)
     kw.pop("t_end")
     assert kw["method"] == "BDF"
+    kw["method"] = "Radau"
     monkeypatch.setenv("ACAUSAL_JIT", "0")
     a = ac.simulate(cm, 0.3, **kw)
     monkeypatch.setenv("ACAUSAL_JIT", "1")

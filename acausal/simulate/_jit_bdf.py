@@ -1,0 +1,514 @@
+"""Machine-code kernel of the compiled BDF segments (`acausal.simulate.jit`), compiled by numba on first use and
+cached on disk like `_jit_kernels`.
+
+`bdf_segment` does what the event loop's Python segments do with `method="BDF"` (`acausal.simulate.bdf.BDF`
+driven by `events.integrate(..., sample_guards=True)`), with the same formulas: the variable-order (1..5)
+numerical differentiation formulas in backward-difference form with Shampine & Reichelt's step-size and order
+selection, the simplified Newton iteration with its convergence-rate test, the Jacobian refreshed only when
+Newton fails with an old one, the LU refactored only when h / alpha changes; the backward-difference dense
+output; the guards at every step's end and at the inner samples, Brent's root and the report just past the
+crossing (`_jit_kernels._scan`, shared with the RK45 kernel).
+
+What differs from the Python path is the linear algebra: the Newton matrix ``I - c J`` is factorised dense
+(partial pivoting, first largest pivot) instead of by LAPACK band, SuperLU or dense LU, so the iterates agree
+to round-off, not bit for bit. The Jacobian is the model's compiled one (called by address) where it is an
+LLVM function of the work vector, else forward differences grouped by structurally orthogonal columns of its
+pattern, with `bdf._FiniteDifferences`' increments.
+
+Facts used (no code taken from other projects): the NDF coefficients and error constants (Shampine & Reichelt,
+"The MATLAB ODE Suite", SIAM J. Sci. Comput. 18 (1997), table 1 and eq. 2.3), the change of step size by
+R(rho) U (ibid., section 2.2), the Newton convergence test (Hairer & Wanner, Solving ODEs II, section IV.8);
+see `acausal.simulate.bdf`.
+"""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+from numba import njit
+
+from ._jit_kernels import (BDF, EVENT, FULL, GRID, REACHED, TOO_SMALL, UNSOLVED, _guard_values, _interp, _scan,
+                           call_llvm, evaluate)
+from .bdf import _ALPHA, _ERROR_CONST, _GAMMA, MAX_FACTOR, MAX_ORDER, MIN_FACTOR, NEWTON_MAXITER
+
+EPS = float(np.finfo(float).eps)
+ALPHA = np.asarray(_ALPHA, dtype=float)
+ERROR_CONST = np.asarray(_ERROR_CONST, dtype=float)
+GAMMA = np.asarray(_GAMMA, dtype=float)
+
+# slots of the kernel's persistent scalars S (kept between calls when the output buffer was full)
+S_H, S_ORDER, S_EQUAL, S_STALE, S_CURRENT, S_FRESH = 0, 1, 2, 3, 4, 5
+# counters C: right-hand sides, Jacobians, LU factorisations, steps
+C_FEV, C_JEV, C_LU, C_STEPS = 0, 1, 2, 3
+
+
+@njit(cache=True, error_model="numpy")
+def _rescale(D, order, rho, RU, R, U):
+    """D[:order + 1] <- (R(rho) U)^T D[:order + 1] (bdf._rescale_differences)."""
+    if rho == 1.0:
+        return
+    k = order + 1
+    for j in range(k):
+        R[0, j] = 1.0
+        U[0, j] = 1.0
+    for i in range(1, k):
+        for j in range(k):
+            R[i, j] = R[i - 1, j] * (i - 1 - rho * j) / i
+            U[i, j] = U[i - 1, j] * (i - 1 - j) / i
+    for i in range(k):
+        for j in range(k):
+            acc = 0.0
+            for m in range(k):
+                acc += R[i, m] * U[m, j]
+            RU[i, j] = acc
+    n = D.shape[1]
+    tmp = np.empty((k, n))
+    for j in range(k):
+        for c in range(n):
+            acc = 0.0
+            for i in range(k):
+                acc += RU[i, j] * D[i, c]
+            tmp[j, c] = acc
+    D[:k] = tmp
+
+
+@njit(cache=True, error_model="numpy")
+def _lu(M, piv, nz, cnt):
+    """In-place LU with partial pivoting (first largest pivot) of the dense M; False when a pivot is exactly
+    zero. The Newton matrices of drivelines are sparse: a row update runs over the pivot row's nonzero columns
+    only (the same arithmetic as the dense loop: the skipped terms are exact zeros), and the nonzero columns
+    of each row of L and U are listed in nz[r, :cnt[r, 0]] (L) and nz[r, cnt[r, 0]:cnt[r, 0] + cnt[r, 1]] (U,
+    without the diagonal) for the solves."""
+    n = M.shape[0]
+    cols = np.empty(n, dtype=np.int64)
+    for c in range(n):
+        p = c
+        best = abs(M[c, c])
+        for r in range(c + 1, n):
+            if abs(M[r, c]) > best:
+                best = abs(M[r, c])
+                p = r
+        piv[c] = p
+        if M[p, c] == 0.0:
+            return False
+        if p != c:
+            for j in range(n):
+                tmp = M[c, j]
+                M[c, j] = M[p, j]
+                M[p, j] = tmp
+        k = 0
+        for j in range(c + 1, n):
+            if M[c, j] != 0.0:
+                cols[k] = j
+                k += 1
+        inv = 1.0 / M[c, c]
+        for r in range(c + 1, n):
+            f = M[r, c] * inv
+            M[r, c] = f
+            if f != 0.0:
+                for q in range(k):
+                    j = cols[q]
+                    M[r, j] -= f * M[c, j]
+    for r in range(n):
+        k = 0
+        for j in range(r):
+            if M[r, j] != 0.0:
+                nz[r, k] = j
+                k += 1
+        cnt[r, 0] = k
+        for j in range(r + 1, n):
+            if M[r, j] != 0.0:
+                nz[r, k] = j
+                k += 1
+        cnt[r, 1] = k - cnt[r, 0]
+    return True
+
+
+@njit(cache=True, error_model="numpy")
+def _lu_solve(M, piv, nz, cnt, b):
+    n = b.size
+    for c in range(n):
+        p = piv[c]
+        if p != c:
+            tmp = b[c]
+            b[c] = b[p]
+            b[p] = tmp
+    for r in range(n):
+        acc = b[r]
+        for q in range(cnt[r, 0]):
+            j = nz[r, q]
+            acc -= M[r, j] * b[j]
+        b[r] = acc
+    for r in range(n - 1, -1, -1):
+        acc = b[r]
+        k0 = cnt[r, 0]
+        for q in range(k0, k0 + cnt[r, 1]):
+            j = nz[r, q]
+            acc -= M[r, j] * b[j]
+        b[r] = acc / M[r, r]
+
+
+@njit(cache=True, error_model="numpy")
+def _jacobian(t, y, J, jac, jrows, jcols, jgroup, n_groups, thresh, W, fin, st, st_k, st_off, st_slots, buf, out,
+              vals, C):
+    """The dense Jacobian at (t, y) into J: the compiled values on the pattern (jac = (address, user data),
+    after the stages have put the loops' unknowns into W), or grouped forward differences where there is no
+    compiled Jacobian or its values are not finite. False where a stage's matrix is singular."""
+    n = y.size
+    C[C_JEV] += 1
+    if not evaluate(t, y, W, fin, st, st_k, st_off, st_slots, buf, out):
+        return False                 # (the loops' unknowns into W; not counted, as in RhsEvaluator.jac_values)
+    finite = False
+    if jac[0] != 0:
+        call_llvm(jac[0], vals, W, jac[1])
+        finite = True
+        for e in range(vals.size):
+            if not (abs(vals[e]) < np.inf):
+                finite = False
+                break
+    J[:] = 0.0
+    if finite:
+        for e in range(jrows.size):
+            J[jrows[e], jcols[e]] += vals[e]         # repeated entries are summed (bdf._DenseNewton)
+        return True
+    f0 = out[:n].copy()
+    delta = np.empty(n)
+    for i in range(n):
+        d = math.sqrt(EPS) * max(abs(y[i]), thresh[i])
+        if y[i] < 0:
+            d = -d
+        delta[i] = (y[i] + d) - y[i]
+    yp = np.empty(n)
+    for g in range(n_groups):
+        for i in range(n):
+            yp[i] = y[i] + delta[i] if jgroup[i] == g else y[i]
+        if not evaluate(t, yp, W, fin, st, st_k, st_off, st_slots, buf, out):
+            return False
+        C[C_FEV] += 1
+        for e in range(jrows.size):
+            c = jcols[e]
+            if jgroup[c] == g:
+                J[jrows[e], c] = (out[jrows[e]] - f0[jrows[e]]) / delta[c]
+    return True
+
+
+@njit(cache=True, error_model="numpy")
+def _factor(J, c, M, piv, nz, cnt, C):
+    n = J.shape[0]
+    for i in range(n):
+        for j in range(n):
+            M[i, j] = -c * J[i, j]
+        M[i, i] += 1.0
+    C[C_LU] += 1
+    return _lu(M, piv, nz, cnt)
+
+
+@njit(cache=True, error_model="numpy")
+def _wrms(v, inv_scale):
+    n = v.size
+    acc = 0.0
+    for i in range(n):
+        x = v[i] * inv_scale[i]
+        acc += x * x
+    return math.sqrt(acc / n) if n else 0.0
+
+
+@njit(cache=True, error_model="numpy")
+def bdf_segment(W, fin, st, st_k, st_off, st_slots, y0, t0, t_bound, rtol, atol, max_step,
+                jac, jrows, jcols, jgroup, n_groups, S, D, J, M, piv, nz, cnt, C,
+                gk, gv0, gz, gdir, g_old, teval, teval_i, T_out, Y_out, n_out, y_end, t_hit):
+    """Integrate from (t0, y0) towards t_bound with BDF until the first guard crossing.
+
+    Persistent state (allocated by the caller, kept between calls when the output buffer was full): S (step
+    size, order, equal steps, LU stale, Jacobian current, fresh start flag), D (MAX_ORDER + 3, n) backward
+    differences, J the dense Jacobian, M, piv, nz and cnt its Newton matrix's LU (`_lu`), g_old the guards at the last step's
+    end, C the counters (rhs calls, Jacobians, LUs, steps). Outputs as `_jit_kernels.segment`. Returns
+    (status, n_out, t reached, guard index that fired or -1, teval_i)."""
+    n = y0.size
+    m = gk.size
+    out = np.empty(fin[2])
+    buf = np.empty(max(fin[3], 1))
+    vals = np.empty(jrows.size)
+    yb = np.empty(n)
+    R = np.empty((MAX_ORDER + 1, MAX_ORDER + 1))
+    U = np.empty((MAX_ORDER + 1, MAX_ORDER + 1))
+    RU = np.empty((MAX_ORDER + 1, MAX_ORDER + 1))
+    rtol = max(rtol, 100 * EPS)
+    newton_tol = max(10 * EPS / rtol, min(0.03, rtol ** 0.5))
+    thresh = np.empty(n)
+    for i in range(n):
+        thresh[i] = max(atol[i] / max(rtol, EPS), 1e-10)
+    t = t0
+    fired = -1
+    if S[S_FRESH] != 0.0:
+        # the start: derivative, guards, initial step (order 1), the first Jacobian
+        if not evaluate(t, y0, W, fin, st, st_k, st_off, st_slots, buf, out):
+            return UNSOLVED, n_out, t, -1, teval_i
+        C[C_FEV] += 1
+        f0 = out[:n].copy()
+        _guard_values(out, gk, gv0, gz, g_old)
+        span = abs(t_bound - t)
+        if n == 0 or span == 0.0:
+            h_abs = span
+        else:
+            acc0 = 0.0
+            acc1 = 0.0
+            scale = np.empty(n)
+            for i in range(n):
+                scale[i] = atol[i] + abs(y0[i]) * rtol
+                acc0 += (y0[i] / scale[i]) ** 2
+                acc1 += (f0[i] / scale[i]) ** 2
+            d0 = math.sqrt(acc0 / n)
+            d1 = math.sqrt(acc1 / n)
+            h0 = 1e-6 if (d0 < 1e-5 or d1 < 1e-5) else 0.01 * d0 / d1
+            h0 = min(h0, span)
+            if not evaluate(t + h0, y0 + h0 * f0, W, fin, st, st_k, st_off, st_slots, buf, out):
+                return UNSOLVED, n_out, t, -1, teval_i
+            C[C_FEV] += 1
+            acc2 = 0.0
+            for i in range(n):
+                acc2 += ((out[i] - f0[i]) / scale[i]) ** 2
+            d2 = math.sqrt(acc2 / n) / h0
+            if d1 <= 1e-15 and d2 <= 1e-15:
+                h1 = max(1e-6, h0 * 1e-3)
+            else:
+                h1 = (0.01 / max(d1, d2)) ** 0.5
+            h_abs = min(min(100 * h0, h1), min(span, max_step))
+            if not (abs(h_abs) < np.inf):
+                return UNSOLVED, n_out, t, -1, teval_i      # the Python path raises the error
+        D[:] = 0.0
+        D[0] = y0
+        D[1] = f0 * h_abs
+        S[S_H] = h_abs
+        S[S_ORDER] = 1.0
+        S[S_EQUAL] = 0.0
+        S[S_STALE] = 1.0
+        if n and not _jacobian(t, y0, J, jac, jrows, jcols, jgroup, n_groups, thresh, W, fin, st, st_k, st_off,
+                               st_slots, buf, out, vals, C):
+            return UNSOLVED, n_out, t, -1, teval_i
+        S[S_CURRENT] = 1.0
+        S[S_FRESH] = 0.0
+        if teval.size == 0:
+            T_out[n_out] = t
+            Y_out[n_out] = y0
+            n_out += 1
+    y = D[0].copy()
+    h_abs = S[S_H]
+    order = int(S[S_ORDER])
+    n_equal = int(S[S_EQUAL])
+    stale = S[S_STALE] != 0.0
+    current = S[S_CURRENT] != 0.0
+    gm = np.empty((GRID + 1, m))
+    tg = np.empty(GRID + 1)
+    have = np.zeros(GRID + 1, dtype=np.bool_)
+    stack = np.empty((2 * GRID + 2, 3), dtype=np.int64)
+    g_new = np.empty(m)
+    y_pred = np.empty(n)
+    psi = np.empty(n)
+    inv_scale = np.empty(n)
+    yn = np.empty(n)
+    d = np.empty(n)
+    w = np.empty(n)
+    dy = np.empty(n)
+    status = 99
+    if t == t_bound:
+        status = REACHED
+    cap = T_out.size
+    use_teval = teval.size > 0
+    while status == 99:
+        if not use_teval and n_out >= cap:
+            status = FULL
+            break
+        min_step = 10 * abs(np.nextafter(t, np.inf) - t)
+        if h_abs > max_step:
+            if h_abs > max_step * (1.0 + 16 * EPS):
+                _rescale(D, order, max_step / h_abs, RU, R, U)
+                n_equal = 0
+            h_abs = max_step
+        elif h_abs < min_step:
+            _rescale(D, order, min_step / h_abs, RU, R, U)
+            h_abs = min_step
+            n_equal = 0
+        n_iter = 0
+        err = 0.0
+        while True:
+            if not h_abs >= min_step:
+                status = TOO_SMALL
+                break
+            h = h_abs
+            t_new = t + h
+            if t_new - t_bound > 0:
+                t_new = t_bound
+                _rescale(D, order, abs(t_new - t) / h_abs, RU, R, U)
+                n_equal = 0
+                stale = True
+            h = t_new - t
+            h_abs = abs(h)
+            for i in range(n):
+                acc = 0.0
+                for j in range(order + 1):
+                    acc += D[j, i]
+                y_pred[i] = acc
+                inv_scale[i] = 1.0 / (atol[i] + rtol * abs(acc))
+                acc = 0.0
+                for j in range(1, order + 1):
+                    acc += GAMMA[j] / ALPHA[order] * D[j, i]
+                psi[i] = acc
+            c = h / ALPHA[order]
+            ok = False
+            while True:
+                if stale:
+                    stale = False
+                    if not _factor(J, c, M, piv, nz, cnt, C):
+                        ok = False
+                        n_iter = 1
+                        factored = False
+                    else:
+                        factored = True
+                else:
+                    factored = True
+                if factored:
+                    # simplified Newton for d = y - y_pred: (I - c J) dy = c f(y) - psi - d
+                    yn[:] = y_pred
+                    d[:] = 0.0
+                    w[:] = psi
+                    norm_old = -1.0
+                    rate = 0.0
+                    ok = False
+                    n_iter = NEWTON_MAXITER
+                    for k in range(NEWTON_MAXITER):
+                        if not evaluate(t_new, yn, W, fin, st, st_k, st_off, st_slots, buf, out):
+                            return UNSOLVED, n_out, t, -1, teval_i
+                        C[C_FEV] += 1
+                        for i in range(n):
+                            dy[i] = c * out[i] - w[i]
+                        _lu_solve(M, piv, nz, cnt, dy)
+                        norm = _wrms(dy, inv_scale)
+                        if not norm < np.inf:
+                            n_iter = k + 1
+                            break
+                        if norm_old >= 0.0:
+                            rate = norm / norm_old
+                            if rate >= 1.0 or rate ** (NEWTON_MAXITER - k) / (1.0 - rate) * norm > newton_tol:
+                                n_iter = k + 1
+                                if norm <= 100 * EPS * _wrms(yn, inv_scale):
+                                    ok = True
+                                break
+                        for i in range(n):
+                            yn[i] += dy[i]
+                            d[i] += dy[i]
+                            w[i] += dy[i]
+                        if norm == 0.0 or (norm_old >= 0.0 and rate / (1.0 - rate) * norm < newton_tol):
+                            ok = True
+                            n_iter = k + 1
+                            break
+                        norm_old = norm
+                if ok or current:
+                    break
+                if not _jacobian(t_new, y_pred, J, jac, jrows, jcols, jgroup, n_groups, thresh, W, fin, st, st_k,
+                                 st_off, st_slots, buf, out, vals, C):
+                    return UNSOLVED, n_out, t, -1, teval_i
+                stale = True
+                current = True
+            if not ok:
+                h_abs *= 0.5
+                _rescale(D, order, 0.5, RU, R, U)
+                n_equal = 0
+                stale = True
+                continue
+            safety = 0.9 * (2 * NEWTON_MAXITER + 1) / (2 * NEWTON_MAXITER + n_iter)
+            for i in range(n):
+                inv_scale[i] = 1.0 / (atol[i] + rtol * abs(yn[i]))
+            err = ERROR_CONST[order] * _wrms(d, inv_scale)
+            if not err <= 1.0:
+                rho = max(MIN_FACTOR, safety * err ** (-1.0 / (order + 1))) if err > 1.0 else 0.5
+                h_abs *= rho
+                _rescale(D, order, rho, RU, R, U)
+                n_equal = 0
+                continue
+            break
+        if status == TOO_SMALL:
+            break
+        # accepted
+        C[C_STEPS] += 1
+        t_old = t
+        n_equal += 1
+        t = t_new
+        current = False
+        for i in range(n):
+            D[order + 2, i] = d[i] - D[order + 1, i]
+            D[order + 1, i] = d[i]
+        for j in range(order, -1, -1):
+            for i in range(n):
+                D[j, i] += D[j + 1, i]
+        if n_equal >= order + 1:
+            # order and step-size selection
+            err_m = np.inf
+            if order > 1:
+                err_m = ERROR_CONST[order - 1] * _wrms(D[order], inv_scale)
+            err_p = np.inf
+            if order < MAX_ORDER:
+                err_p = ERROR_CONST[order + 1] * _wrms(D[order + 2], inv_scale)
+            f_m = err_m ** (-1.0 / order) if err_m > 0 else np.inf
+            f_0 = err ** (-1.0 / (order + 1)) if err > 0 else np.inf
+            f_p = err_p ** (-1.0 / (order + 2)) if err_p > 0 else np.inf
+            best = 0
+            fb = f_m
+            if f_0 > fb:
+                best = 1
+                fb = f_0
+            if f_p > fb:
+                best = 2
+                fb = f_p
+            order += best - 1
+            rho = min(min(MAX_FACTOR, safety * fb), max_step / h_abs)
+            if abs(rho - 1.0) <= 16 * EPS:
+                rho = 1.0
+            h_abs = h_abs * rho
+            _rescale(D, order, rho, RU, R, U)
+            n_equal = 0
+            if rho != 1.0 or best != 1:
+                stale = True
+        y = yn.copy()
+        if t == t_bound:
+            status = REACHED
+        t_stop = t
+        Q = D[:order + 1].copy()
+        if m:
+            # the guards at the step's end, then inside it
+            if not evaluate(t, y, W, fin, st, st_k, st_off, st_slots, buf, out):
+                return UNSOLVED, n_out, t_old, -1, teval_i
+            C[C_FEV] += 1
+            _guard_values(out, gk, gv0, gz, g_new)
+            fired_k, t_stop = _scan(BDF, Q, t_old, h_abs, yb, t, g_old, g_new, gm, tg, have, stack, yb, W, fin,
+                                    st, st_k, st_off, st_slots, buf, out, gk, gv0, gz, gdir, t_hit)
+            if fired_k == -2:
+                return UNSOLVED, n_out, t_old, -1, teval_i
+            if fired_k >= 0:
+                fired = fired_k
+                _interp(BDF, Q, t, h_abs, yb, t_stop, y_end)
+                y = y_end.copy()
+                status = EVENT
+            g_old[:] = g_new
+        if not use_teval:
+            T_out[n_out] = t_stop
+            Y_out[n_out] = y
+            n_out += 1
+        else:
+            while teval_i < teval.size and teval[teval_i] <= t_stop:
+                _interp(BDF, Q, t, h_abs, yb, teval[teval_i], yb)
+                T_out[n_out] = teval[teval_i]
+                Y_out[n_out] = yb
+                n_out += 1
+                teval_i += 1
+        if status == EVENT:
+            t = t_stop
+            t_hit[0] = t_stop
+    S[S_H] = h_abs
+    S[S_ORDER] = order
+    S[S_EQUAL] = n_equal
+    S[S_STALE] = 1.0 if stale else 0.0
+    S[S_CURRENT] = 1.0 if current else 0.0
+    y_end[:] = y
+    return status, n_out, t, fired, teval_i

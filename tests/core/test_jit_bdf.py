@@ -1,0 +1,136 @@
+"""The compiled BDF segments (`acausal.simulate._jit_bdf`), which method="BDF" uses where the kernels apply.
+
+Checked against the Python BDF (`acausal.simulate.bdf.BDF`, itself compared with scipy's BDF and closed forms
+in test_bdf.py) with ACAUSAL_JIT=0: the same step, Jacobian and LU counts where both use the compiled
+Jacobian (the kernel factorises dense instead of by band, so the iterates agree to round-off), the same
+events and modes where the kernel differentiates the torn loops numerically; against closed forms (a damped
+oscillator over segments longer than the output buffer, on both output modes) and against the B4 reference
+values of the shared benchmark README.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+
+import acausal as ac
+from acausal.library.rotational import Fixed, Inertia, SpringDamper
+from acausal.simulate.jit import applicability, numba_available
+import b4
+from b4 import stick_slip
+
+pytestmark = pytest.mark.skipif(not numba_available(), reason="numba is not installed")
+
+
+def _both(monkeypatch, cm, t_end, **kw):
+    """(Python BDF, compiled BDF) results of one simulation."""
+    kw.setdefault("method", "BDF")
+    monkeypatch.setenv("ACAUSAL_JIT", "0")
+    a = ac.simulate(cm, t_end, **kw)
+    monkeypatch.setenv("ACAUSAL_JIT", "1")
+    b = ac.simulate(cm, t_end, **kw)
+    assert a.stats["jit_fallback"].startswith("switched off") and "segments_compiled" not in a.stats
+    assert b.stats["segments_compiled"] > 0 and b.stats["segments_python"] == 0
+    return a, b
+
+
+def _events(res):
+    return [(e.component, e.from_mode, e.to_mode, e.guard) for e in res.events]
+
+
+def _runs(modes):
+    """The mode sequence of one component (run-length encoded per output point)."""
+    out = []
+    for m in modes:
+        if not out or out[-1] != m:
+            out.append(m)
+    return out
+
+
+def _oscillator(d=0.2):
+    """J = 0.01 on a spring-damper c = 100, d to ground: an underdamped oscillator, w0 = 100 rad/s."""
+    m = ac.Model("damped_oscillator")
+    j = m.add(Inertia("j", J=0.01))
+    s = m.add(SpringDamper("s", c=100.0, d=d))
+    f = m.add(Fixed("f"))
+    m.connect(j.flange_b, s.flange_a)
+    m.connect(s.flange_b, f.flange)
+    return ac.compile_model(m)
+
+
+def _closed_form(t, phi0=0.1, J=0.01, c=100.0, d=0.2):
+    w0 = np.sqrt(c / J)
+    zeta = d / (2 * np.sqrt(c * J))
+    wd = w0 * np.sqrt(1 - zeta ** 2)
+    a = zeta * w0
+    phi = phi0 * np.exp(-a * t) * (np.cos(wd * t) + a / wd * np.sin(wd * t))
+    w = -phi0 * np.exp(-a * t) * (w0 ** 2 / wd) * np.sin(wd * t)
+    return phi, w
+
+
+@pytest.mark.parametrize("n_points", [None, 2001])
+def test_long_segment_same_steps_and_closed_form(monkeypatch, n_points):
+    """One segment of thousands of steps (the output buffer grows, the kernel resumes its BDF state): the same
+    steps, Jacobians and factorisations as the Python BDF (both take the compiled Jacobian), the closed form
+    at every output point."""
+    cm = _oscillator()
+    assert cm.numeric.jac_fun is not None and not cm.numeric.stages
+    kw = dict(x0={"j.phi": 0.1, "j.w": 0.0}, rtol=1e-8, atol=1e-11, max_step=2e-3)
+    if n_points:
+        kw["t_eval"] = np.linspace(0.0, 2.0, n_points)
+    a, b = _both(monkeypatch, cm, 2.0, **kw)
+    assert b.stats["nsteps"] > 1000
+    for k in ("nsteps", "njev", "nlu"):
+        assert abs(b.stats[k] - a.stats[k]) <= max(2, 0.005 * a.stats[k]), k
+    phi, w = _closed_form(b.t)
+    np.testing.assert_allclose(b["j.phi"], phi, atol=2e-7)
+    np.testing.assert_allclose(b["j.w"], w, atol=2e-5)
+    np.testing.assert_allclose(b["j.phi"][-1], a["j.phi"][-1], atol=1e-9)
+    if n_points:
+        np.testing.assert_array_equal(b.t, kw["t_eval"])
+    else:
+        assert len(b.t) == b.stats["nsteps"] + 1
+
+
+def test_stick_slip_events_and_reference(monkeypatch):
+    """B4 on BDF: the clutch's six mode changes at the reference instants, the same events as the Python BDF,
+    the final common speed of the reference."""
+    cm = stick_slip()
+    a, b = _both(monkeypatch, cm, 1.0, x0=dict(b4.X0), rtol=1e-7, atol=1e-9)
+    assert _events(a) == _events(b)
+    np.testing.assert_allclose([e.t for e in b.events], [e.t for e in a.events], rtol=1e-6, atol=1e-9)
+    switches = sorted({round(float(e.t), 5) for e in b.events if e.component == "clutch" and e.t > 0})
+    assert switches == list(b4.SWITCHES)
+    assert abs(b["j1.w"][-1] - b4.W_END) < 1e-5 * b4.W_END
+    assert abs(b["j2.w"][-1] - b4.W_END) < 1e-5 * b4.W_END
+
+
+def test_torn_loop_model_same_events(monkeypatch):
+    """The 4-DOF powertrain (torn clutch loop; the kernel differentiates it numerically on the Jacobian's
+    pattern, the Python BDF by the implicit function theorem): the same events and modes, event instants and
+    final states within the run's tolerance."""
+    from acausal.cli import simulate_kwargs
+    from acausal.models import dct_powertrain_4dof as mod
+    cm = ac.compile_model(mod.model())
+    assert cm.numeric.stages and applicability(cm) is None
+    kw = simulate_kwargs(mod)
+    kw.pop("t_end")
+    assert kw["method"] == "BDF"
+    a, b = _both(monkeypatch, cm, 0.3, **kw)
+    assert _events(a) == _events(b)
+    np.testing.assert_allclose([e.t for e in b.events], [e.t for e in a.events], rtol=1e-6, atol=1e-8)
+    nom = np.asarray(cm.runtime.state_nominal, dtype=float)
+    for k, name in enumerate(cm.numeric.state_names):
+        assert abs(b[name][-1] - a[name][-1]) <= 1e-4 * max(nom[k], abs(a[name][-1])), name
+    for comp in a.modes:
+        assert _runs(a.modes[comp]) == _runs(b.modes[comp]), comp
+
+
+def test_counts_reported():
+    """The compiled BDF reports its Jacobians and factorisations, and the Python BDF's reason is given where
+    it runs."""
+    cm = _oscillator()
+    res = ac.simulate(cm, 0.1, method="BDF", x0={"j.phi": 0.1, "j.w": 0.0})
+    assert res.stats["njev"] >= 1 and res.stats["nlu"] >= 1 and res.stats["segments_compiled"] == 1
+    res = ac.simulate(cm, 0.1, method="BDF", x0={"j.phi": 0.1, "j.w": 0.0}, progress=True)
+    assert "progress" in res.stats["jit_fallback"]
