@@ -162,6 +162,12 @@ def simulate(compiled: CompiledModel, t_end: float, *, t_start: float = 0.0, x0:
         own `acausal.simulate.bdf.BDF` (the same NDF formulas and step control as scipy's, with band or
         sparse LU of the Newton matrix); `scipy.integrate.BDF` (the class) selects scipy's.
 
+        For "RK45" and "BDF" each segment runs in one call of a compiled kernel (`acausal.simulate.jit`:
+        the same formulas, step control, guards and root finding in numba machine code calling the model's
+        LLVM functions) where it applies: LLVM backend, linear run-time loops, no external inputs, numba
+        installed, no progress bar, `ACAUSAL_JIT` not "0". Otherwise the Python segments above run;
+        `res.stats` has `segments_compiled` or `jit_fallback` (the reason).
+
         "CVODES" and "compiled" run SUNDIALS CVODES through CasADi (`acausal.simulate.compiled`): the
         reduced system as one CasADi expression graph with the parameters symbolic (a parameter change
         never rebuilds it), Newton iterations on the sparse AD Jacobian, every step in compiled code; time

@@ -1,5 +1,5 @@
-"""The compiled RK45 segments (acausal.simulate.jit) against the Python segments, on every bundled model whose
-RUN method is RK45 (the default), with its RUN settings.
+"""The compiled segments (acausal.simulate.jit: RK45 and BDF) against the Python segments, on every bundled model
+whose RUN method is RK45 (the default) or BDF, with its RUN settings.
 
 Per model: solver steps and events on both paths, the largest difference of the final states (relative to
 the larger of the state's nominal value and its magnitude), the largest difference of the event instants,
@@ -44,8 +44,9 @@ def compare(name, mod, repeat):
     from acausal.cli import simulate_kwargs
     opts = simulate_kwargs(mod)
     t_end = opts.pop("t_end")
-    if opts.get("method", "RK45") != "RK45":
-        print(f"{name:30s} RUN method {opts['method']}: the compiled segments are RK45 only", flush=True)
+    method = opts.get("method", "RK45")
+    if method not in ("RK45", "BDF"):
+        print(f"{name:30s} RUN method {method}: the compiled segments are RK45 and BDF only", flush=True)
         return
     cm = ac.compile_model(mod.model())
     out = {}
@@ -67,7 +68,7 @@ def compare(name, mod, repeat):
     ea, eb = [e.t for e in a.events], [e.t for e in b.events]
     dt = max([abs(x - y) for x, y in zip(ea, eb)], default=0.0)
     span = t_end - opts.get("t_start", 0.0)
-    print(f"{name:30s} steps {a.stats['nsteps']:7d} / {b.stats['nsteps']:7d}  events {len(ea):4d} / {len(eb):4d}"
+    print(f"{name:24s} {method:5s} steps {a.stats['nsteps']:7d} / {b.stats['nsteps']:7d}  events {len(ea):4d} / {len(eb):4d}"
           f"  d(event t) {dt:8.1e}  d(x end) {np.max(np.abs(fa - fb) / scale):8.1e}"
           f"  wall {wa:7.3f} / {wb:7.3f} s  {wa / wb:5.1f}x  rtf {span / wb:8.1f}x"
           f"  segments compiled {b.stats.get('segments_compiled')}, Python {b.stats.get('segments_python')}",
@@ -126,7 +127,10 @@ t1 = time.perf_counter()
 res = ac.simulate(cm, 1.0, x0={"j1.w": 0.0})
 t2 = time.perf_counter()
 assert res.stats["segments_compiled"] > 0
-print(f"{t1 - t0:.2f} {t2 - t1:.2f}")
+res = ac.simulate(cm, 1.0, x0={"j1.w": 0.0}, method="BDF")
+t3 = time.perf_counter()
+assert res.stats["segments_compiled"] > 0
+print(f"{t1 - t0:.2f} {t2 - t1:.2f} {t3 - t2:.2f}")
 """
 
 
@@ -140,8 +144,9 @@ def first_call():
         for label in ("empty numba cache", "numba cache from the run before"):
             out = subprocess.run([sys.executable, "-c", FIRST], env=env, capture_output=True, text=True,
                                  check=True).stdout.split()
-            print(f"first simulation of a process, {label}: {float(out[1]):.2f} s "
-                  f"(import and compile of a 2-state model before it: {float(out[0]):.2f} s)", flush=True)
+            print(f"first simulation of a process, {label}: RK45 {float(out[1]):.2f} s, then BDF "
+                  f"{float(out[2]):.2f} s (import and compile of a 2-state model before them: {float(out[0]):.2f} s)",
+                  flush=True)
 
 
 def main(argv=None):
@@ -156,7 +161,7 @@ def main(argv=None):
     if not numba_available():
         print("numba is not installed: nothing to compare")
         return 0
-    print("model                          steps Python / compiled, events, largest differences, warm wall "
+    print("model                    method steps Python / compiled, events, largest differences, warm wall "
           "Python / compiled")
     if args.first_call:
         first_call()
