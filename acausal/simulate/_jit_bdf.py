@@ -150,28 +150,128 @@ def _lu_solve(M, piv, nz, cnt, b):
 
 
 @njit(cache=True, error_model="numpy")
-def _jacobian(t, y, J, jac, jrows, jcols, jgroup, n_groups, thresh, W, fin, st, st_k, st_off, st_slots, buf, out,
-              vals, C):
-    """The dense Jacobian at (t, y) into J: the compiled values on the pattern (jac = (address, user data),
-    after the stages have put the loops' unknowns into W), or grouped forward differences where there is no
-    compiled Jacobian or its values are not finite. False where a stage's matrix is singular."""
+def _stage_jacobian(v, sj, J):
+    """d x'/d x of a model with torn loops by the implicit function theorem, from the partial derivatives v
+    (`acausal.compiler.jacobian.StageJacobian`: the same chain on small dense matrices) into the dense J.
+    sj packs the StageJacobian's index arrays (`jit._pack_stage_jacobian`). A singular block gives NaN rows,
+    as there."""
+    n = J.shape[0]
+    nb, nz = sj[0], sj[1]
+    Zx = np.zeros((nz, n))
+    for b in range(nb):
+        h = 4 + 8 * b
+        zr, m, gz, ngz, gx, ngx, gzz, ngzz = sj[h], sj[h + 1], sj[h + 2], sj[h + 3], sj[h + 4], sj[h + 5], \
+            sj[h + 6], sj[h + 7]
+        G = np.zeros((m, m))
+        for e in range(ngz):
+            q = sj[gz + e]
+            G[q // m, q % m] = v[sj[gz + ngz + e]]
+        X = np.zeros((m, n))
+        for e in range(ngx):
+            q = sj[gx + e]
+            X[q // n, q % n] = v[sj[gx + ngx + e]]
+        if ngzz:
+            Gzz = np.zeros((m, nz))
+            for e in range(ngzz):
+                q = sj[gzz + e]
+                Gzz[q // nz, q % nz] = v[sj[gzz + ngzz + e]]
+            for i in range(m):
+                for k in range(nz):
+                    g = Gzz[i, k]
+                    if g != 0.0:
+                        for j in range(n):
+                            X[i, j] += g * Zx[k, j]
+        # solve G Z = X (partial pivoting), Zx[zr] = -Z
+        singular = False
+        for c in range(m):
+            p = c
+            best = abs(G[c, c])
+            for r in range(c + 1, m):
+                if abs(G[r, c]) > best:
+                    best = abs(G[r, c])
+                    p = r
+            if G[p, c] == 0.0:
+                singular = True
+                break
+            if p != c:
+                for j in range(m):
+                    tmp = G[c, j]
+                    G[c, j] = G[p, j]
+                    G[p, j] = tmp
+                for j in range(n):
+                    tmp = X[c, j]
+                    X[c, j] = X[p, j]
+                    X[p, j] = tmp
+            for r in range(c + 1, m):
+                f = G[r, c] / G[c, c]
+                if f != 0.0:
+                    for j in range(c, m):
+                        G[r, j] -= f * G[c, j]
+                    for j in range(n):
+                        X[r, j] -= f * X[c, j]
+        for i in range(m - 1, -1, -1):
+            row = sj[zr + i]
+            if singular:
+                Zx[row, :] = np.nan
+                continue
+            for j in range(n):
+                acc = X[i, j]
+                for k in range(i + 1, m):
+                    acc -= G[i, k] * X[k, j]
+                X[i, j] = acc / G[i, i]
+            for j in range(n):
+                Zx[row, j] = -X[i, j]
+    J[:] = 0.0
+    fx, nfx, fz, nfz = sj[2], sj[3], sj[4 + 8 * nb], sj[5 + 8 * nb]
+    for e in range(nfx):
+        q = sj[fx + e]
+        J[q // n, q % n] = v[sj[fx + nfx + e]]
+    for e in range(nfz):
+        q = sj[fz + e]
+        i, k = q // nz, q % nz
+        g = v[sj[fz + nfz + e]]
+        if g != 0.0:
+            for j in range(n):
+                J[i, j] += g * Zx[k, j]
+
+
+@njit(cache=True, error_model="numpy")
+def _jacobian(t, y, J, jac, sj, jrows, jcols, jgroup, n_groups, thresh, W, fin, st, st_k, st_off, st_slots, buf,
+              out, vals, C):
+    """The dense Jacobian at (t, y) into J, after the stages have put the loops' unknowns into W: the compiled
+    values on the pattern (jac = (address, user data, 0)), or the compiled partial derivatives of a model with
+    torn loops chained by `_stage_jacobian` (jac = (address, user data, number of partials), sj its indices),
+    or grouped forward differences where there is no compiled Jacobian or its values are not finite. False
+    where a stage's matrix is singular."""
     n = y.size
     C[C_JEV] += 1
     if not evaluate(t, y, W, fin, st, st_k, st_off, st_slots, buf, out):
         return False                 # (the loops' unknowns into W; not counted, as in RhsEvaluator.jac_values)
     finite = False
-    if jac[0] != 0:
+    if jac[0] != 0 and jac[2] == 0:
         call_llvm(jac[0], vals, W, jac[1])
         finite = True
         for e in range(vals.size):
             if not (abs(vals[e]) < np.inf):
                 finite = False
                 break
+        if finite:
+            J[:] = 0.0
+            for e in range(jrows.size):
+                J[jrows[e], jcols[e]] += vals[e]         # repeated entries are summed (bdf._DenseNewton)
+            return True
+    elif jac[0] != 0:
+        parts = np.empty(jac[2])
+        call_llvm(jac[0], parts, W, jac[1])
+        _stage_jacobian(parts, sj, J)
+        finite = True
+        for i in range(n):
+            for j in range(n):
+                if not (abs(J[i, j]) < np.inf):
+                    finite = False
+        if finite:
+            return True
     J[:] = 0.0
-    if finite:
-        for e in range(jrows.size):
-            J[jrows[e], jcols[e]] += vals[e]         # repeated entries are summed (bdf._DenseNewton)
-        return True
     f0 = out[:n].copy()
     delta = np.empty(n)
     for i in range(n):
@@ -216,7 +316,7 @@ def _wrms(v, inv_scale):
 
 @njit(cache=True, error_model="numpy")
 def bdf_segment(W, fin, st, st_k, st_off, st_slots, y0, t0, t_bound, rtol, atol, max_step,
-                jac, jrows, jcols, jgroup, n_groups, S, D, J, M, piv, nz, cnt, C,
+                jac, sj, jrows, jcols, jgroup, n_groups, S, D, J, M, piv, nz, cnt, C,
                 gk, gv0, gz, gdir, g_old, teval, teval_i, T_out, Y_out, n_out, y_end, t_hit):
     """Integrate from (t0, y0) towards t_bound with BDF until the first guard crossing.
 
@@ -284,7 +384,7 @@ def bdf_segment(W, fin, st, st_k, st_off, st_slots, y0, t0, t_bound, rtol, atol,
         S[S_ORDER] = 1.0
         S[S_EQUAL] = 0.0
         S[S_STALE] = 1.0
-        if n and not _jacobian(t, y0, J, jac, jrows, jcols, jgroup, n_groups, thresh, W, fin, st, st_k, st_off,
+        if n and not _jacobian(t, y0, J, jac, sj, jrows, jcols, jgroup, n_groups, thresh, W, fin, st, st_k, st_off,
                                st_slots, buf, out, vals, C):
             return UNSOLVED, n_out, t, -1, teval_i
         S[S_CURRENT] = 1.0
@@ -406,7 +506,7 @@ def bdf_segment(W, fin, st, st_k, st_off, st_slots, y0, t0, t_bound, rtol, atol,
                         norm_old = norm
                 if ok or current:
                     break
-                if not _jacobian(t_new, y_pred, J, jac, jrows, jcols, jgroup, n_groups, thresh, W, fin, st, st_k,
+                if not _jacobian(t_new, y_pred, J, jac, sj, jrows, jcols, jgroup, n_groups, thresh, W, fin, st, st_k,
                                  st_off, st_slots, buf, out, vals, C):
                     return UNSOLVED, n_out, t, -1, teval_i
                 stale = True

@@ -27,6 +27,7 @@ import os
 
 import numpy as np
 
+from ..compiler.jacobian import StageJacobian
 from ..compiler.stages import LinearStage
 from .segment import SegmentResult, solve_segment
 
@@ -126,6 +127,36 @@ def kernel_evaluator(cm, W):
     return full
 
 
+def _pack_stage_jacobian(sj_fun):
+    """(number of partial derivatives, int64 array) describing a `StageJacobian` for `_jit_bdf._stage_jacobian`:
+    [n_blocks, n_z, fx offset, fx length, per block (z rows offset, m, Gz offset, Gz length, Gx offset, Gx
+    length, Gzz offset, Gzz length), fz offset, fz length, data...]; a (positions, indices) pair of length L at
+    offset o is positions at o..o+L-1, then indices at o+L..o+2L-1."""
+    nb = len(sj_fun.blocks)
+    head = 4 + 8 * nb + 2
+    data: list = []
+
+    def put(arr):
+        o = head + len(data)
+        data.extend(int(a) for a in arr)
+        return o
+
+    def pair(pq):
+        pos, idx = (np.asarray(a, dtype=np.int64) for a in pq)
+        return put(np.concatenate([pos, idx])), len(pos)
+
+    hdr = [nb, sj_fun.n_z]
+    fx = pair(sj_fun.fx)
+    hdr += list(fx)
+    for zr, m, gz, gx, gzz in sj_fun.blocks:
+        hdr += [put(zr), m] + list(pair(gz)) + list(pair(gx)) + list(pair(gzz))
+    hdr += list(pair(sj_fun.fz))
+    n_parts = max([int(np.max(q[1])) + 1 for q in [sj_fun.fx, sj_fun.fz] + [b[k] for b in sj_fun.blocks
+                                                                             for k in (2, 3, 4)] if len(q[1])],
+                  default=0)
+    return max(n_parts, 1), np.array(hdr + data, dtype=np.int64)
+
+
 class JitSegments:
     """A `solve_segment` stand-in bound to one model evaluator (`RhsEvaluator`): same arguments, same result
     fields. It runs the kernel when every terminal event is a guard of the event loop (with `slot`, `v0`,
@@ -193,9 +224,11 @@ class JitSegments:
                          t_eval=t_eval, sample_guards=sample_guards, **options)
 
     def _jacobian(self):
-        """(jac, rows, cols, group of each column, number of groups) for the BDF kernel: the compiled Jacobian's
-        address where it is an LLVM function of the work vector, else (0, 0) and forward differences grouped
-        by structurally orthogonal columns of its pattern (every entry where there is no pattern)."""
+        """(jac, sj, rows, cols, group of each column, number of groups) for the BDF kernel: the compiled
+        Jacobian's address where it is an LLVM function of the work vector; for a model with torn loops the
+        address of its compiled partial derivatives and their chain (`_pack_stage_jacobian`); else (0, 0, 0)
+        and forward differences grouped by structurally orthogonal columns of its pattern (every entry where
+        there is no pattern)."""
         if self._jac is None:
             from .bdf import _column_groups
             num = self.cm.numeric
@@ -205,18 +238,23 @@ class JitSegments:
             else:
                 rows, cols = np.asarray(num.jac_rows), np.asarray(num.jac_cols)
             rows, cols = rows.astype(np.int64), cols.astype(np.int64)
-            jac = np.zeros(2, dtype=np.int64)
+            jac = np.zeros(3, dtype=np.int64)
+            sj = np.zeros(1, dtype=np.int64)
             if num.jac_rows is not None and _is_llvm(num.jac_fun):
-                jac[:] = _address(num.jac_fun)
+                jac[:2] = _address(num.jac_fun)
                 self._keep.append(num.jac_fun)
+            elif num.jac_rows is not None and isinstance(num.jac_fun, StageJacobian) and _is_llvm(num.jac_fun.parts):
+                jac[:2] = _address(num.jac_fun.parts)
+                jac[2], sj = _pack_stage_jacobian(num.jac_fun)
+                self._keep.append(num.jac_fun.parts)
             key = np.unique(rows * max(n, 1) + cols)
             group, n_groups = _column_groups(n, key // max(n, 1), key % max(n, 1))
-            self._jac = (jac, rows, cols, np.asarray(group, dtype=np.int64), int(n_groups))
+            self._jac = (jac, sj, rows, cols, np.asarray(group, dtype=np.int64), int(n_groups))
         return self._jac
 
     def _bdf_kernel(self, t_span, y0, rtol, atol, max_step, guards, t_eval):
         K = _bdf_kernels()
-        jac, jrows, jcols, jgroup, n_groups = self._jacobian()
+        jac, sj, jrows, jcols, jgroup, n_groups = self._jacobian()
         t0, t1 = float(t_span[0]), float(t_span[1])
         y = np.array(y0, dtype=float)
         n = y.size
@@ -245,7 +283,7 @@ class JitSegments:
         while True:
             status, n_out, t, fired, te_i = K.bdf_segment(
                 self.ev.W, self.fin, self.st, self.st_k, self.st_off, self.st_slots, y, t, t1, float(rtol), atol,
-                float(max_step), jac, jrows, jcols, jgroup, n_groups, S, D, J, M, piv, nz, cnt, C,
+                float(max_step), jac, sj, jrows, jcols, jgroup, n_groups, S, D, J, M, piv, nz, cnt, C,
                 gk, gv0, gz, gdir, g_old, te, te_i, T, Y, n_out, y_end, t_hit)
             if status == K.FULL:
                 T = np.concatenate([T, np.empty(T.size)])

@@ -1,11 +1,11 @@
 """The compiled BDF segments (`acausal.simulate._jit_bdf`), which method="BDF" uses where the kernels apply.
 
 Checked against the Python BDF (`acausal.simulate.bdf.BDF`, itself compared with scipy's BDF and closed forms
-in test_bdf.py) with ACAUSAL_JIT=0: the same step, Jacobian and LU counts where both use the compiled
-Jacobian (the kernel factorises dense instead of by band, so the iterates agree to round-off), the same
-events and modes where the kernel differentiates the torn loops numerically; against closed forms (a damped
-oscillator over segments longer than the output buffer, on both output modes) and against the B4 reference
-values of the shared benchmark README.
+in test_bdf.py) with ACAUSAL_JIT=0: the same step, Jacobian and LU counts with the compiled Jacobian, with
+the chain through a torn loop (implicit function theorem) and with differenced Jacobians (the kernel
+factorises dense instead of by band, so the iterates agree to round-off); the chained Jacobian against the
+Python StageJacobian's values; against closed forms (a damped oscillator over segments longer than the
+output buffer, on both output modes) and against the B4 reference values of the shared benchmark README.
 """
 
 from __future__ import annotations
@@ -105,25 +105,70 @@ def test_stick_slip_events_and_reference(monkeypatch):
     assert abs(b["j2.w"][-1] - b4.W_END) < 1e-5 * b4.W_END
 
 
-def test_torn_loop_model_same_events(monkeypatch):
-    """The 4-DOF powertrain (torn clutch loop; the kernel differentiates it numerically on the Jacobian's
-    pattern, the Python BDF by the implicit function theorem): the same events and modes, event instants and
-    final states within the run's tolerance."""
+def test_torn_loop_model_same_steps(monkeypatch):
+    """The 4-DOF powertrain (a torn clutch loop): the kernel chains the compiled partial derivatives through
+    the loop by the implicit function theorem as the Python StageJacobian does, so both take the same steps,
+    Jacobians and factorisations, and the final states agree to round-off."""
     from acausal.cli import simulate_kwargs
     from acausal.models import dct_powertrain_4dof as mod
     cm = ac.compile_model(mod.model())
     assert cm.numeric.stages and applicability(cm) is None
+    assert type(cm.numeric.jac_fun).__name__ == "StageJacobian"
     kw = simulate_kwargs(mod)
     kw.pop("t_end")
     assert kw["method"] == "BDF"
     a, b = _both(monkeypatch, cm, 0.3, **kw)
+    for k in ("nsteps", "njev", "nlu"):
+        assert abs(b.stats[k] - a.stats[k]) <= max(2, 0.005 * a.stats[k]), k
     assert _events(a) == _events(b)
-    np.testing.assert_allclose([e.t for e in b.events], [e.t for e in a.events], rtol=1e-6, atol=1e-8)
     nom = np.asarray(cm.runtime.state_nominal, dtype=float)
     for k, name in enumerate(cm.numeric.state_names):
-        assert abs(b[name][-1] - a[name][-1]) <= 1e-4 * max(nom[k], abs(a[name][-1])), name
-    for comp in a.modes:
-        assert _runs(a.modes[comp]) == _runs(b.modes[comp]), comp
+        assert abs(b[name][-1] - a[name][-1]) <= 1e-9 * max(nom[k], abs(a[name][-1])), name
+
+
+def test_stage_jacobian_values():
+    """The kernel's chain through the loops against the Python StageJacobian at random states of the
+    upshift model (one torn clutch loop, StageJacobian partials compiled)."""
+    from acausal.models import dct_shift as mod
+    from acausal.simulate import _jit_bdf as K
+    from acausal.simulate import _jit_kernels as KK
+    from acausal.simulate.evaluator import RhsEvaluator, parameter_vector
+    from acausal.simulate.jit import JitSegments
+    cm = ac.compile_model(mod.model())
+    num = cm.numeric
+    d0 = np.concatenate([np.array(cm.runtime.discrete_start, dtype=float), np.zeros(num.n_relations)])
+    ev = RhsEvaluator(cm, parameter_vector(cm, None), {}, d0)
+    seg = JitSegments(cm, ev)
+    jac, sj, rows, cols, group, n_groups = seg._jacobian()
+    assert jac[0] != 0 and jac[2] > 0
+    n = num.n_states
+    rng = np.random.default_rng(5)
+    nom = np.asarray(cm.runtime.state_nominal, dtype=float)
+    for _ in range(10):
+        x = rng.normal(size=n) * nom
+        ref = np.zeros((n, n))
+        ref[num.jac_rows, num.jac_cols] = ev.jac_values(0.2, x)
+        J = np.zeros((n, n))
+        C = np.zeros(4, dtype=np.int64)
+        out = np.empty(int(seg.fin[2]))
+        buf = np.empty(max(int(seg.fin[3]), 1))
+        ok = K._jacobian(0.2, x, J, jac, sj, rows, cols, group, n_groups, np.full(n, 1e-10), ev.W, seg.fin,
+                         seg.st, seg.st_k, seg.st_off, seg.st_slots, buf, out, np.empty(rows.size), C)
+        assert ok
+        np.testing.assert_allclose(J, ref, rtol=1e-10, atol=1e-12 * np.max(np.abs(ref)))
+
+
+def test_differenced_jacobian_same_steps(monkeypatch):
+    """Without a compiled Jacobian both paths difference on the pattern with the same increments: the same
+    steps and Jacobians on the damped oscillator, and its closed form."""
+    cm = _oscillator()
+    cm.numeric.jac_fun = None                  # this in-memory copy only
+    kw = dict(x0={"j.phi": 0.1, "j.w": 0.0}, rtol=1e-8, atol=1e-11, max_step=2e-3)
+    a, b = _both(monkeypatch, cm, 1.0, **kw)
+    for k in ("nsteps", "njev", "nlu"):
+        assert abs(b.stats[k] - a.stats[k]) <= max(2, 0.005 * a.stats[k]), k
+    phi, w = _closed_form(b.t)
+    np.testing.assert_allclose(b["j.phi"], phi, atol=2e-7)
 
 
 def test_counts_reported():
