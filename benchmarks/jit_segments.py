@@ -10,6 +10,7 @@ factor on the compiled path. Then, per model, the cost of one evaluation of [x' 
 
     python benchmarks/jit_segments.py [--repeat 2] [--eval] [--only dct_shift msl.coupled_clutches]
     python benchmarks/jit_segments.py --first-call      # the kernels' one-time compile, and loading them
+    python benchmarks/jit_segments.py --bdf-size        # BDF on the B1 chain: Python vs kernel by size
 """
 
 from __future__ import annotations
@@ -149,6 +150,33 @@ def first_call():
                   flush=True)
 
 
+def bdf_size(sizes=(10, 50, 100, 200)):
+    """Warm wall time of method="BDF" on the B1 chain (rtol 1e-6, atol 1e-8, 1 s) on the Python BDF (band LU)
+    and on the compiled segments (dense Newton matrix), lifting the kernel's size limit for the comparison."""
+    import acausal as ac
+    from acausal.simulate import jit, simulation
+    from benchmarks.chain import build_chain
+    limit = simulation.BDF_MAX_STATES
+    simulation.BDF_MAX_STATES = 10 ** 9
+    try:
+        for n in sizes:
+            cm = ac.compile_model(build_chain(n))
+            row = []
+            for flag in ("0", "1"):
+                os.environ["ACAUSAL_JIT"] = flag
+                ac.simulate(cm, 1.0, method="BDF", rtol=1e-6, atol=1e-8)
+                t0 = time.perf_counter()
+                res = ac.simulate(cm, 1.0, method="BDF", rtol=1e-6, atol=1e-8)
+                row.append((time.perf_counter() - t0, res.stats["nsteps"]))
+            os.environ.pop("ACAUSAL_JIT", None)
+            (wa, sa), (wb, sb) = row
+            print(f"chain N = {n:4d} ({2 * n:4d} states): Python BDF {wa:.4f} s ({sa} steps), compiled {wb:.4f} s "
+                  f"({sb} steps), {wa / wb:.1f}x", flush=True)
+    finally:
+        simulation.BDF_MAX_STATES = limit
+    print(f"(the compiled BDF runs up to {jit.BDF_MAX_STATES} states)")
+
+
 def main(argv=None):
     ap = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
     ap.add_argument("--repeat", type=int, default=2)
@@ -156,16 +184,20 @@ def main(argv=None):
     ap.add_argument("--only", nargs="*")
     ap.add_argument("--first-call", action="store_true",
                     help="only the first simulation of a fresh process, with an empty and a warm numba cache")
+    ap.add_argument("--bdf-size", action="store_true", help="only BDF on the B1 chain by size, Python vs kernel")
     args = ap.parse_args(argv)
     from acausal.simulate.jit import numba_available
     if not numba_available():
         print("numba is not installed: nothing to compare")
         return 0
-    print("model                    method steps Python / compiled, events, largest differences, warm wall "
-          "Python / compiled")
     if args.first_call:
         first_call()
         return 0
+    if args.bdf_size:
+        bdf_size()
+        return 0
+    print("model                    method steps Python / compiled, events, largest differences, warm wall "
+          "Python / compiled")
     mods = [(n, m) for n, m in bundled() if not args.only or n in args.only]
     for name, mod in mods:
         compare(name, mod, args.repeat)

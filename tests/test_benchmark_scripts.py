@@ -75,5 +75,6 @@ def test_jit_segments_script_on_msl_first(capsys):
         pytest.skip("numba is not installed")
     _load("jit_segments").main(["--only", "msl.first", "--repeat", "1"])
     row = next(line.split() for line in capsys.readouterr().out.splitlines() if line.startswith("msl.first"))
-    assert row[2] == row[4] and int(row[2]) > 100                   # steps: Python / compiled
+    assert row[1] == "RK45"
+    assert row[3] == row[5] and int(row[3]) > 100                   # steps: Python / compiled
     assert float(row[row.index("d(x") + 2]) < 1e-9

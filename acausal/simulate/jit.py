@@ -33,6 +33,11 @@ from .segment import SegmentResult, solve_segment
 
 _KERNELS = None
 _BDF_KERNELS = None
+#: method="BDF" runs the compiled segments up to this many states: their Newton matrix is a dense array
+#: (updates and solves over its nonzeros, but scans and storage n x n). Above it the Python BDF's band or
+#: sparse LU is faster (`python benchmarks/jit_segments.py --bdf-size`: the chain of B1 at 200 and 400
+#: states).
+BDF_MAX_STATES = 250
 
 
 def _kernels():

@@ -19,7 +19,7 @@ from .compiled import applicability, not_applicable_error, simulate_cvodes
 from .evaluator import RhsEvaluator, blocks_fn, input_functions, parameter_vector, time_event_times
 from .events import HybridRunner, integrate
 from .initial import initial_state
-from .jit import JitSegments, applicability as jit_applicability
+from .jit import BDF_MAX_STATES, JitSegments, applicability as jit_applicability
 from .segment import solve_segment
 from .results import SimulationResult
 
@@ -146,6 +146,9 @@ def simulate(cm, t_end: float, *, t_start: float = 0.0, x0: dict | None = None, 
     elif method == "BDF":
         if progress and jit_reason is None:
             jit_reason = "a progress bar was asked for"
+        if jit_reason is None and num.n_states > BDF_MAX_STATES:
+            jit_reason = (f"{num.n_states} states: the Python BDF's band or sparse LU (the kernel's Newton matrix "
+                          f"is dense, up to {BDF_MAX_STATES} states)")
         if jit_reason is None:
             runner.segment_solver = JitSegments(cm, ev, integrate)     # acausal's BDF in machine code
     out = runner.run(t_start, t_end, x)

@@ -179,3 +179,21 @@ def test_counts_reported():
     assert res.stats["njev"] >= 1 and res.stats["nlu"] >= 1 and res.stats["segments_compiled"] == 1
     res = ac.simulate(cm, 0.1, method="BDF", x0={"j.phi": 0.1, "j.w": 0.0}, progress=True)
     assert "progress" in res.stats["jit_fallback"]
+
+
+def test_large_models_keep_the_python_bdf():
+    """Above BDF_MAX_STATES the Python BDF (band LU) runs, and says why; the answer is the same model's."""
+    from acausal.simulate.jit import BDF_MAX_STATES
+    n = BDF_MAX_STATES // 2 + 5
+    m = ac.Model("long_chain")
+    js = [m.add(Inertia(f"j{k}", J=0.01)) for k in range(n)]
+    sds = [m.add(SpringDamper(f"sd{k}", c=100.0, d=0.2)) for k in range(n)]
+    f = m.add(Fixed("f"))
+    for k in range(n):
+        m.connect(js[k].flange_b, sds[k].flange_a)
+        m.connect(sds[k].flange_b, js[k + 1].flange_a if k + 1 < n else f.flange)
+    cm = ac.compile_model(m)
+    assert cm.numeric.n_states > BDF_MAX_STATES
+    res = ac.simulate(cm, 0.01, method="BDF", x0={"j0.w": 1.0})
+    assert "states" in res.stats["jit_fallback"] and "segments_compiled" not in res.stats
+    assert res.success
