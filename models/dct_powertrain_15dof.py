@@ -45,7 +45,8 @@ from dataclasses import dataclass
 import acausal as ac
 from acausal import Component, Eq
 from acausal.errors import ModelError
-from acausal.library.rotational import Clutch, Flange, IdealGear, Inertia, SpringDamper, Torque
+from acausal.library.rotational import Clutch, ElastoBacklash, Flange, IdealGear, Inertia, SpringDamper, Torque
+from acausal.library.rotational.gears import BacklashGear
 from acausal.models.params.transmission import TRANSMISSION, Transmission
 
 REFERENCE_STATE = "3rd_c1_sync2_4th"
@@ -221,7 +222,8 @@ def model(*, state: str = REFERENCE_STATE, tr: Transmission = TRANSMISSION, drag
     return m
 
 
-def add_plant(m: ac.Model, tr: Transmission, source_flange, *, couple, clutch_forces: dict | None = None) -> dict:
+def add_plant(m: ac.Model, tr: Transmission, source_flange, *, couple=None, clutch_forces: dict | None = None,
+              backlash: dict | None = None) -> dict:
     """Add the 15-DOF powertrain of the module docstring to `m`, driven at `source_flange` (the engine torque).
 
     The same components (and names) serve the free-vibration model (`model`) and the shift transients of
@@ -236,10 +238,21 @@ def add_plant(m: ac.Model, tr: Transmission, source_flange, *, couple, clutch_fo
         Flange of the engine torque source, connected to the engine inertia.
     couple : callable
         ``couple(m, k, gears, sync_hub)`` adds output path k's synchroniser between the idler gears
-        (``gears``: gear number -> Inertia) and the synchroniser hub (Inertia) and connects it.
+        (``gears``: gear number -> Inertia) and the synchroniser hub (Inertia) and connects it (not called for
+        the paths in `backlash`; may be None when both are).
     clutch_forces : dict, optional
         Clutch k -> constant normalised normal force; None: the `f_normalized` inputs stay unbound (the caller
         connects its clutch hydraulics).
+    backlash : dict, optional
+        Output path k -> {"gear": g, "dog": {"b": ..., "phi_rel0": ...}, "mesh": {"c": ..., "d": ..., "b": ...,
+        "phi_rel0": ...} or None}: elasto-backlash (acausal.library.rotational.ElastoBacklash, MSL) on path k with
+        gear g engaged, instead of `couple` for that path. The dog teeth: `sync<k>` is an ElastoBacklash with the
+        record's synchroniser stiffness and damping (`tr.synchronisers.c`, `.d`, as the free-vibration model's
+        spring) and total backlash b [rad]: with b = 0 it is that spring. The mesh (if given): `mesh<g>` is a
+        `BacklashGear` (ideal gear, then an ElastoBacklash of stiffness c [N m/rad], damping d [N m s/rad] and
+        backlash b [rad] at the gear's angle) instead of the rigid IdealGear, so gear g gets its own DOF; the
+        rigid plant has no mesh compliance, so with b = 0 this adds c in series (None keeps the rigid mesh).
+        None (default): no backlash, the plant as before.
 
     Returns
     -------
@@ -247,6 +260,7 @@ def add_plant(m: ac.Model, tr: Transmission, source_flange, *, couple, clutch_fo
         Name -> component for every component added.
     """
     e, f, c, gb, sy, v = tr.engine, tr.dmf, tr.clutches, tr.gearbox, tr.synchronisers, tr.vehicle
+    _check_backlash(backlash, couple)
     n0 = set(m.components)
     add = m.add
     engine = add(Inertia("engine", J=e.J))
@@ -274,14 +288,23 @@ def add_plant(m: ac.Model, tr: Transmission, source_flange, *, couple, clutch_fo
         m.connect(hub.flange_b, shaft.flange_a)
         m.connect(shaft.flange_b, pinions.flange_a)
         gears = {}
+        bl = (backlash or {}).get(k)
         for g in ((1, 3, 5) if k == 1 else (2, 4, 6)):
-            mesh = add(IdealGear(f"mesh{g}", ratio=gb.ratio(g)))
+            if bl is not None and g == bl["gear"] and bl.get("mesh") is not None:
+                mesh = add(BacklashGear(f"mesh{g}", ratio=gb.ratio(g), **bl["mesh"]))
+            else:
+                mesh = add(IdealGear(f"mesh{g}", ratio=gb.ratio(g)))
             gear = add(Inertia(f"gear{g}", J=gb.J_gear))
             m.connect(pinions.flange_b, mesh.flange_a)
             m.connect(mesh.flange_b, gear.flange_a)
             gears[g] = gear
         sync_hub = add(Inertia(f"sync_hub{k}", J=sy.J_hub))
-        couple(m, k, gears, sync_hub)
+        if bl is None:
+            couple(m, k, gears, sync_hub)
+        else:
+            dog = add(ElastoBacklash(f"sync{k}", c=sy.c, d=sy.d, **bl["dog"]))
+            m.connect(gears[bl["gear"]].flange_b, dog.flange_a)
+            m.connect(dog.flange_b, sync_hub.flange_a)
         out = add(SpringDamper(f"output_shaft{k}", c=gb.c_output_shaft, d=gb.d_output_shaft))
         pinion = add(Inertia(f"pinion{k}", J=gb.J_output))
         fd = add(IdealGear(f"final_drive{k}", ratio=gb.final_drive))
@@ -311,6 +334,27 @@ def add_plant(m: ac.Model, tr: Transmission, source_flange, *, couple, clutch_fo
     vehicle = add(Inertia("vehicle", J=v.J))
     m.connect(vehicle_parts[0].flange_b, vehicle_parts[1].flange_b, vehicle.flange_a)
     return {n: comp for n, comp in m.components.items() if n not in n0}
+
+
+def _check_backlash(backlash, couple):
+    """Typed error for an `add_plant(backlash=...)` that does not fit the plant."""
+    backlash = backlash or {}
+    problems = []
+    for k, bl in backlash.items():
+        if k not in (1, 2):
+            problems.append(f"path {k!r} is not 1 (odd gears) or 2 (even gears)")
+            continue
+        if not isinstance(bl, dict) or "gear" not in bl or "dog" not in bl:
+            problems.append(f"path {k}: {bl!r} is not a dict with keys 'gear', 'dog' (and optionally 'mesh')")
+        elif bl["gear"] not in ((1, 3, 5) if k == 1 else (2, 4, 6)):
+            problems.append(f"path {k}: gear {bl['gear']!r} is not on this path")
+    if couple is None:
+        problems += [f"path {k}: no couple and no backlash entry" for k in (1, 2) if k not in backlash]
+    if problems:
+        raise ModelError("add_plant: invalid backlash option", problems=problems,
+                         hint="backlash={2: {'gear': 2, 'dog': {'b': 0.007, 'phi_rel0': 0.0035}, 'mesh': "
+                              "{'c': 9.6e5, 'd': 5.0, 'b': 0.0018, 'phi_rel0': 0.0009}}}; give couple= for the "
+                              "paths without backlash")
 
 
 def overall_ratio(state: str = REFERENCE_STATE, tr: Transmission = TRANSMISSION) -> float:
