@@ -325,11 +325,16 @@ def flanks(scenario: str, rec: BacklashRecord = BACKLASH, tr: Transmission = TRA
 
 
 def initial_state(scenario: str = "tip_in", *, backlash: float | None = 1.0, drag: bool = True,
-                  rec: BacklashRecord = BACKLASH, tr: Transmission = TRANSMISSION) -> dict:
+                  rec: BacklashRecord = BACKLASH, tr: Transmission = TRANSMISSION, plant: str = "4dof",
+                  meshes: bool = True) -> dict:
     """x0 for simulate(): the quasi-static state of `quasi_static` (every contact loaded on its flank, at
     phi_rel = -T / c with phi_rel0 = flank b / 2, independent of b; with drag against the drag torques); the
-    shift adds dct_shift_control's actuator and controller states (`controller_initial_state`)."""
+    shift adds dct_shift_control's actuator and controller states (`controller_initial_state`). plant='15dof':
+    `initial_state_15dof`."""
     _check(scenario, backlash, drag)
+    _check_plant(plant, scenario, meshes)
+    if plant == "15dof":
+        return initial_state_15dof(scenario, backlash=backlash, drag=drag, rec=rec, tr=tr, meshes=meshes)
     qs = quasi_static(scenario, rec, tr, drag=drag)
     p, T = qs["p"], qs["T"]
     v = tr.vehicle
@@ -348,11 +353,240 @@ def initial_state(scenario: str = "tip_in", *, backlash: float | None = 1.0, dra
     return x0
 
 
+# -- the 15-DOF plant -------------------------------------------------------------------------------------------
+PLANTS = ("4dof", "15dof")
+"""Values of `model(plant=...)`: the lumped shift plant of dct_shift_control ('4dof', the default) or the 15-DOF
+powertrain of `dct_powertrain_15dof.add_plant` ('15dof'; tip-in and tip-out)."""
+
+
+def _check_plant(plant, scenario, meshes=True):
+    if meshes not in (True, False):
+        raise ac.ModelError(f"dct_backlash: meshes = {meshes!r} is not True or False",
+                            hint="meshes=True (mesh and dog-tooth backlash, the default) or False (15-DOF only: "
+                                 "the rigid meshes, dog-tooth backlash only)")
+    if not meshes and plant != "15dof":
+        raise ac.ModelError("dct_backlash: meshes=False needs plant='15dof'",
+                            hint="the 4-DOF gearbox with backlash always has its mesh contacts; meshes=False "
+                                 "keeps the 15-DOF plant's rigid meshes")
+    if plant not in PLANTS:
+        raise ac.ModelError(f"dct_backlash: plant = {plant!r} is not one of {', '.join(PLANTS)}",
+                            hint="'4dof' (the lumped shift plant, the default) or '15dof' (the 15-DOF powertrain)")
+    if plant == "15dof" and scenario == "shift":
+        raise ac.ModelError("dct_backlash: scenario 'shift' is not built on plant '15dof'",
+                            hint="the 15-DOF plant runs 'tip_in' and 'tip_out'; the shift with backlash runs on "
+                                 "plant='4dof' (the 15-DOF shift without backlash: acausal.models.dct_shift_15dof)")
+
+
+def gears_15dof(rec: BacklashRecord = BACKLASH) -> dict:
+    """Output path k -> the gear its synchroniser holds in the tips: record.gear on its clutch's path, the next
+    gear (the one below in 6th) pre-selected on the other path (as `plant_params`)."""
+    a = rec.gear
+    b = a + 1 if a < 6 else 5
+    return {1 if a % 2 else 2: a, 1 if b % 2 else 2: b}
+
+
+def state_15dof(rec: BacklashRecord = BACKLASH) -> str:
+    """The 15-DOF shift state of the tips, e.g. '2nd_c2_sync1_3rd' (drag operating point, free-vibration model)."""
+    from acausal.models.dct_powertrain_15dof import ShiftState
+    g = gears_15dof(rec)
+    return ShiftState(rec.gear, 1 if rec.gear % 2 else 2, g[1], g[2]).label
+
+
+def contact_names(plant: str = "4dof", rec: BacklashRecord = BACKLASH, *, meshes: bool = True) -> tuple:
+    """The elasto-backlash elements of a plant, (mesh 1, dog 1, mesh 2, dog 2): CONTACTS for '4dof'; for '15dof'
+    the held gears' meshes and the synchronisers (mesh<g>.backlash, sync<k>; meshes=False: sync1, sync2)."""
+    if plant == "4dof":
+        return CONTACTS
+    if not meshes:
+        return ("sync1", "sync2")
+    g = gears_15dof(rec)
+    return (f"mesh{g[1]}.backlash", "sync1", f"mesh{g[2]}.backlash", "sync2")
+
+
+def _speed_factors_15dof(rec: BacklashRecord, tr: Transmission) -> dict:
+    """Inertia of dct_powertrain_15dof -> (J [kg m^2], speed / wheel speed) with the powertrain turning rigidly in
+    the tips' gear (engaged clutch stuck, the other path carried by its synchroniser)."""
+    e, f, c, gb, sy, v = tr.engine, tr.dmf, tr.clutches, tr.gearbox, tr.synchronisers, tr.vehicle
+    held = gears_15dof(rec)
+    fd = gb.final_drive
+    i_e = gb.ratio(rec.gear) * fd
+    n = {"engine": (e.J, i_e), "dmf_primary": (f.J_primary, i_e), "dmf_secondary": (f.J_secondary, i_e),
+         "clutch_drum": (c.J_drum, i_e), "carrier": (gb.J_differential, 1.0)}
+    for p in (1, 2):
+        i_in = gb.ratio(held[p]) * fd
+        n.update({f"hub{p}": (c.J_hub, i_in), f"pinions{p}": (gb.J_input_odd if p == 1 else gb.J_input_even, i_in),
+                  f"sync_hub{p}": (sy.J_hub, fd), f"pinion{p}": (gb.J_output, fd)})
+        for g in ((1, 3, 5) if p == 1 else (2, 4, 6)):
+            n[f"gear{g}"] = (gb.J_gear, i_in / gb.ratio(g))
+    for s in ("l", "r"):
+        n.update({f"side_gear_{s}": (gb.J_side_gear, 1.0), f"wheel_hub_{s}": (v.J_wheel_hub, 1.0),
+                  f"tyre_{s}": (v.J_tyre, 1.0)})
+    n["vehicle"] = (v.J, 1.0)
+    return n
+
+
+def drag_torques_15dof(w_wheel: float, rec: BacklashRecord = BACKLASH, tr: Transmission = TRANSMISSION, *,
+                       record=None) -> dict:
+    """Torque [N m] the nonlinear drag elements of the 15-DOF model (`powertrain_drag.add_drag(state_15dof,
+    linearised=False)`) exert on each inertia at wheel speed w_wheel (the rigid motion of `_speed_factors_15dof`):
+    each element's law at its relative speed with the state's mesh loads, -tau on its body, +tau on its
+    reference body (none for the housing)."""
+    from acausal.models import powertrain_drag as pdg
+    from acausal.models.params.drag import state_operating_point
+    rec_d = _drag_record(record)
+    state = state_15dof(rec)
+    table = pdg.drag_table(state, record=rec_d, tr=tr)
+    _, loads = state_operating_point(state, record=rec_d, p=tr)
+    n = _speed_factors_15dof(rec, tr)
+    w = {b: f * w_wheel for b, (_, f) in n.items()}
+    Q = dict.fromkeys(n, 0.0)
+    elements = rec_d.elements()
+    for name, row in table.iterrows():
+        body = row["component"]
+        against = row["against_component"] if isinstance(row["against_component"], str) else None
+        tau = float(elements[name].torque(w[body] - (w[against] if against else 0.0), T_oil=rec_d.T_oil,
+                                          **loads.get(name, {})))
+        Q[body] -= tau
+        if against:
+            Q[against] += tau
+    return Q
+
+
+def quasi_static_15dof(scenario: str, rec: BacklashRecord = BACKLASH, tr: Transmission = TRANSMISSION, *,
+                       drag: bool = True) -> dict:
+    """The 15-DOF powertrain accelerating (or coasting) uniformly in rec.gear at rec.engine_speed, its clutch stuck,
+    the other one open, the pre-selected gear held: the wheel acceleration from the power balance T_e w_e +
+    sum(Q_b w_b) - T_road w_wheel = sum(J_b w_b a_b) (Q: `drag_torques_15dof`), then the torque [N m] every
+    spring and contact transmits downstream (walked from the engine and from the idle hub to the carrier, each
+    body taking J a - Q), at the angle of its flange_b; 'vehicle residual' is the vehicle's torque balance left
+    over (0 up to rounding: the walk closes)."""
+    _check(scenario, None, drag)
+    _check_plant("15dof", scenario)
+    gb, v = tr.gearbox, tr.vehicle
+    n = _speed_factors_15dof(rec, tr)
+    held = gears_15dof(rec)
+    k = 1 if rec.gear % 2 else 2
+    idle = 3 - k
+    fd = gb.final_drive
+    w_e = rec.engine_speed
+    w_wheel = w_e / n["engine"][1]
+    T_e = tr.engine.mean_torque(w_e, throttles(scenario, rec)[0])
+    Q = drag_torques_15dof(w_wheel, rec, tr) if drag else dict.fromkeys(n, 0.0)
+    speed = w_wheel * v.tyre_radius
+    T_road = v.road_torque(speed)
+    J_eq = sum(J * f ** 2 for J, f in n.values())
+    alpha = (T_e * n["engine"][1] + sum(Q[b] * f for b, (_, f) in n.items()) - T_road) / J_eq
+    acc = {b: f * alpha for b, (_, f) in n.items()}
+
+    def take(T, *bodies):
+        return T + sum(Q[b] - n[b][0] * acc[b] for b in bodies)
+    T = {}
+    T["crankshaft"] = take(T_e, "engine")
+    T["dmf_spring"] = take(T["crankshaft"], "dmf_primary")
+    T[f"input_shaft{k}"] = take(T["dmf_spring"], "dmf_secondary", "clutch_drum", f"hub{k}")
+    T[f"input_shaft{idle}"] = take(0.0, f"hub{idle}")
+    for p in (1, 2):
+        r = gb.ratio(held[p])
+        free = [g for g in ((1, 3, 5) if p == 1 else (2, 4, 6)) if g != held[p]]
+        at_pinions = take(T[f"input_shaft{p}"], f"pinions{p}")
+        at_pinions += sum((Q[f"gear{g}"] - n[f"gear{g}"][0] * acc[f"gear{g}"]) / gb.ratio(g) for g in free)
+        T[f"mesh{held[p]}"] = at_pinions * r                 # at the held gear's angle
+        T[f"sync{p}"] = take(T[f"mesh{held[p]}"], f"gear{held[p]}")
+        T[f"output_shaft{p}"] = take(T[f"sync{p}"], f"sync_hub{p}")
+        T[f"final_drive{p}"] = take(T[f"output_shaft{p}"], f"pinion{p}")
+    T_side = take(fd * (T["final_drive1"] + T["final_drive2"]), "carrier") / 2
+    for s in ("l", "r"):
+        T[f"half_shaft_{s}"] = take(T_side, f"side_gear_{s}")
+        T[f"tyre_sidewall_{s}"] = take(T[f"half_shaft_{s}"], f"wheel_hub_{s}")
+        T[f"tyre_slip_{s}"] = take(T[f"tyre_sidewall_{s}"], f"tyre_{s}")
+    residual = take(T["tyre_slip_l"] + T["tyre_slip_r"] - T_road, "vehicle")
+    return dict(T=T, T_engine=T_e, alpha=alpha, w_engine=w_e, w_wheel=w_wheel, v=speed, engaged=k, held=held,
+                speeds={b: f * w_wheel for b, (_, f) in n.items()}, drag=Q, vehicle_residual=residual)
+
+
+def _contacts_15dof(backlash: float, scenario: str, rec: BacklashRecord, tr: Transmission, drag: bool,
+                    meshes: bool = True) -> dict:
+    """The `add_plant(backlash=...)` option of the tips: per path the held gear, its mesh (record stiffness and
+    damping at the gear's angle) and dog teeth (the plant's synchroniser spring), each backlash scaled by
+    `backlash` and with phi_rel0 = flank b / 2 (flank: sign of the quasi-static torque it carries); meshes=False:
+    the rigid meshes."""
+    T = quasi_static_15dof(scenario, rec, tr, drag=drag)["T"]
+    out = {}
+    for p, g in gears_15dof(rec).items():
+        bm, bd = backlash * rec.b_mesh(g, tr), backlash * rec.b_dog
+        sm, sd = (1 if T[f"mesh{g}"] >= 0 else -1), (1 if T[f"sync{p}"] >= 0 else -1)
+        out[p] = {"gear": g, "dog": {"b": bd, "phi_rel0": sd * bd / 2},
+                  "mesh": {"c": rec.c_mesh(g, tr), "d": rec.d_mesh, "b": bm, "phi_rel0": sm * bm / 2}
+                  if meshes else None}
+    return out
+
+
+def initial_state_15dof(scenario: str = "tip_in", *, backlash: float | None = 1.0, drag: bool = True,
+                        rec: BacklashRecord = BACKLASH, tr: Transmission = TRANSMISSION, meshes: bool = True) -> dict:
+    """x0 of `model(plant='15dof')`: the quasi-static state of `quasi_static_15dof` (every spring and contact at
+    phi_rel = -T / c, which with phi_rel0 = flank b / 2 is the loaded flank whatever b; no relative motion),
+    and the engine and vehicle speeds of the rigid motion (which fix the remaining states)."""
+    qs = quasi_static_15dof(scenario, rec, tr, drag=drag)
+    T, w = qs["T"], qs["speeds"]
+    x0 = {}
+    for name, stiff in _springs_15dof(tr).items():
+        x0[f"{name}.phi_rel"] = -T[name] / stiff
+        x0[f"{name}.w_rel"] = 0.0
+    if backlash is not None and meshes:
+        for g in qs["held"].values():
+            x0[f"mesh{g}.backlash.phi_rel"] = -T[f"mesh{g}"] / rec.c_mesh(g, tr)
+            x0[f"mesh{g}.backlash.w_rel"] = 0.0
+    x0.update({"engine.w": w["engine"], "vehicle.w": w["vehicle"]})
+    return x0
+
+
+def _spring_sync(held, sy):
+    """The free-vibration model's synchroniser (a SpringDamper sync<k> with the record's c, d), as `couple`."""
+    def couple(m, k, gears, sync_hub):
+        s = m.add(SpringDamper(f"sync{k}", c=sy.c, d=sy.d))
+        m.connect(gears[held[k]].flange_b, s.flange_a)
+        m.connect(s.flange_b, sync_hub.flange_a)
+    return couple
+
+
+def model_15dof(*, scenario: str = "tip_in", backlash: float | None = 1.0, drag: bool = True,
+                rec: BacklashRecord = BACKLASH, tr: Transmission = TRANSMISSION, meshes: bool = True,
+                name: str | None = None) -> ac.Model:
+    """`model(plant='15dof')`: the 15-DOF powertrain with the tips' throttle (see `model`)."""
+    from acausal.models.dct_powertrain_15dof import add_plant
+    from acausal.models.dct_shift_15dof import RoadLoad
+    _check(scenario, backlash, drag)
+    _check_plant("15dof", scenario, meshes)
+    tag = ("plain" if backlash is None else f"b{backlash:g}") + ("" if drag else "_nodrag") + ("" if meshes else "_dog")
+    m = ac.Model(name or f"dct_backlash15_{scenario}_{tag}")
+    eng = dataclasses.replace(tr.engine, harmonic_orders=(), harmonic_amplitudes=(), harmonic_phases=())
+    u0, u1 = throttles(scenario, rec)
+    ramp = m.add(CosineRamp("throttle", u0=u0, u1=u1, t0=rec.t_tip, duration=rec.tip_duration))
+    source = m.add(engine_from_record("engine_source", eng, tau_reduction=0.0))
+    m.connect(ramp.y, source.throttle)
+    k = 1 if rec.gear % 2 else 2
+    held = gears_15dof(rec)
+    if backlash is None:
+        parts = add_plant(m, tr, source.flange, couple=_spring_sync(held, tr.synchronisers), clutch_forces={k: 1.0, 3 - k: 0.0})
+    else:
+        parts = add_plant(m, tr, source.flange, clutch_forces={k: 1.0, 3 - k: 0.0},
+                          backlash=_contacts_15dof(backlash, scenario, rec, tr, drag, meshes))
+    v = tr.vehicle
+    road = m.add(RoadLoad("road_load", mass=v.mass, tyre_radius=v.tyre_radius, C_r=v.C_r, C_d=v.C_d,
+                          A_front=v.A_front, rho_air=v.rho_air, g=v.g, grade=v.grade))
+    m.connect(parts["vehicle"].flange_b, road.flange)
+    if drag:
+        from acausal.models.powertrain_drag import add_drag
+        add_drag(m, state_15dof(rec), linearised=False, tr=tr)
+    return m
+
+
 # -- the model ------------------------------------------------------------------------------------------------------
 def model(*, scenario: str = "tip_in", backlash: float | None = 1.0, drag: bool = True,
           rec: BacklashRecord = BACKLASH, tr: Transmission = TRANSMISSION,
-          settings: sc.ShiftSettings = sc.ShiftSettings(), name: str | None = None) -> ac.Model:
-    """The lumped DCT powertrain with gear-mesh and dog-tooth backlash.
+          settings: sc.ShiftSettings = sc.ShiftSettings(), plant: str = "4dof", meshes: bool = True,
+          name: str | None = None) -> ac.Model:
+    """The DCT powertrain with gear-mesh and dog-tooth backlash: lumped (plant='4dof') or 15-DOF.
 
     Parameters
     ----------
@@ -373,9 +607,26 @@ def model(*, scenario: str = "tip_in", backlash: float | None = 1.0, drag: bool 
         The transmission record (PLACEHOLDER).
     settings : dct_shift_control.ShiftSettings
         Controller settings of the shift scenario.
+    plant : str
+        '4dof' (default): the lumped plant of dct_shift_control with the gearbox of `add_backlash_gearbox`.
+        '15dof': the 15-DOF powertrain of `dct_powertrain_15dof.add_plant` in the state `state_15dof` (rec.gear
+        on its clutch, the next gear held by the other synchroniser), with `add_plant(backlash=...)`: the held
+        gears' meshes as BacklashGear (record mesh stiffness and damping at the gear angle) and the
+        synchronisers' dog teeth as ElastoBacklash (the plant's synchroniser spring, record dog backlash);
+        the road load of dct_shift_15dof; drag: the nonlinear elements of `powertrain_drag.add_drag` (mesh
+        loads of the state, constant). backlash=None: the rigid meshes and the synchroniser springs of the
+        free-vibration model. Tips only (scenario 'shift' raises). Runtime parameters mesh<g>.b, sync<k>.b
+        and their phi_rel0 (`backlash_params(..., plant='15dof')`).
+    meshes : bool
+        plant='15dof' only: False keeps the plant's rigid meshes (dog-tooth backlash only; with backlash=0 the
+        model is then the plain one, equation for equation). Default True.
     name : str, optional
     """
     _check(scenario, backlash, drag)
+    _check_plant(plant, scenario, meshes)
+    if plant == "15dof":
+        return model_15dof(scenario=scenario, backlash=backlash, drag=drag, rec=rec, tr=tr, meshes=meshes,
+                           name=name)
     tag = ("plain" if backlash is None else f"b{backlash:g}") + ("" if drag else "_nodrag")
     name = name or f"dct_backlash_{scenario}_{tag}"
     p = plant_params(scenario, rec, tr)
@@ -410,7 +661,16 @@ def t_end_of(scenario: str, rec: BacklashRecord = BACKLASH, settings: sc.ShiftSe
 
 
 SOLVER = dict(rtol=1e-6, method="RK45", max_step=1e-3)
-"""Solver settings of every run (explicit RK45: the contacts' local modes at a few kHz set its steps)."""
+"""Solver settings of every run of the 4-DOF plant (explicit RK45: the contacts' local modes at a few kHz set its
+steps)."""
+
+SOLVER_15DOF = dict(rtol=1e-6, method="RK45", max_step=1e-3)
+"""Solver settings of the 15-DOF plant (chosen by measurement, benchmarks/backlash_15dof.py)."""
+
+
+def solver_of(plant: str = "4dof") -> dict:
+    """A copy of the solver settings of a plant's runs."""
+    return dict(SOLVER_15DOF if plant == "15dof" else SOLVER)
 
 RUN = dict(t_end=t_end_of("tip_in"), x0=initial_state("tip_in"), **SOLVER,
            plot=[["engine.w", "hub2.w", "idler2.w"], ["path2.backlash.tau", "dog2.tau", "path1.backlash.tau"],
@@ -420,23 +680,36 @@ RUN = dict(t_end=t_end_of("tip_in"), x0=initial_state("tip_in"), **SOLVER,
 
 def simulate(scenario: str = "tip_in", *, backlash: float | None = 1.0, drag: bool = True,
              rec: BacklashRecord = BACKLASH, tr: Transmission = TRANSMISSION,
-             settings: sc.ShiftSettings = sc.ShiftSettings(), params=None, **kw):
-    """Compile (cached) and simulate one scenario from its quasi-static state; returns the result."""
+             settings: sc.ShiftSettings = sc.ShiftSettings(), params=None, plant: str = "4dof", meshes: bool = True,
+             **kw):
+    """Compile (cached) and simulate one scenario from its quasi-static state; returns the result (solver
+    settings `solver_of(plant)`, overridden by kw)."""
     cm = ac.compile_model(model(scenario=scenario, backlash=backlash, drag=drag, rec=rec, tr=tr,
-                                settings=settings))
-    run = dict(SOLVER)
+                                settings=settings, plant=plant, meshes=meshes))
+    run = solver_of(plant)
     run.update(kw)
     t_end = run.pop("t_end", t_end_of(scenario, rec, settings))
-    return ac.simulate(cm, t_end, x0=initial_state(scenario, backlash=backlash, drag=drag, rec=rec, tr=tr),
+    return ac.simulate(cm, t_end, x0=initial_state(scenario, backlash=backlash, drag=drag, rec=rec, tr=tr,
+                                                   plant=plant, meshes=meshes),
                        params=params,
                        **run)
 
 
 def backlash_params(scale: float, scenario: str = "tip_in", rec: BacklashRecord = BACKLASH,
-                    tr: Transmission = TRANSMISSION, *, drag: bool = True) -> dict:
-    """Runtime parameters that set the backlash of a compiled `model(scenario, backlash=..., drag=drag)` to
-    `scale` x the record's (b and the matching phi_rel0 of the four elements; the initial state stays valid)."""
+                    tr: Transmission = TRANSMISSION, *, drag: bool = True, plant: str = "4dof",
+                    meshes: bool = True) -> dict:
+    """Runtime parameters that set the backlash of a compiled `model(scenario, backlash=..., drag=drag,
+    plant=plant)` to `scale` x the record's (b and the matching phi_rel0 of the four elements; the initial
+    state stays valid)."""
     _check(scenario, scale, drag)
+    _check_plant(plant, scenario, meshes)
+    if plant == "15dof":
+        out = {}
+        for k, c in _contacts_15dof(scale, scenario, rec, tr, drag, meshes).items():
+            if meshes:
+                out.update({f"mesh{c['gear']}.{n}": c["mesh"][n] for n in ("b", "phi_rel0")})
+            out.update({f"sync{k}.{n}": c["dog"][n] for n in ("b", "phi_rel0")})
+        return out
     p = plant_params(scenario, rec, tr)
     con = path_contacts(p, rec, tr, backlash=scale, flanks=flanks(scenario, rec, tr, drag=drag))
     out = {}
@@ -455,7 +728,19 @@ def drag_names(record=None) -> list:
 
 # -- contacts, clunk, shuffle, energy -------------------------------------------------------------------------------
 CONTACTS = ("path1.backlash", "dog1", "path2.backlash", "dog2")
-"""The four elasto-backlash elements (mesh and dog teeth of path 1 and path 2)."""
+"""The four elasto-backlash elements (mesh and dog teeth of path 1 and path 2) of the 4-DOF plant
+(`contact_names('15dof')`: those of the 15-DOF plant)."""
+
+
+def _contacts_of(res) -> tuple:
+    """The contact elements of a run's plant (the record's gear of a 15-DOF run read from its held gears)."""
+    if plant_of(res) == "4dof":
+        return CONTACTS
+    held = [g for g in range(1, 7) if f"mesh{g}.c" in res.params]
+    if len(held) == 2:
+        g = {1 if x % 2 else 2: x for x in held}
+        return (f"mesh{g[1]}.backlash", "sync1", f"mesh{g[2]}.backlash", "sync2")
+    return ("sync1", "sync2") if "sync1.b" in res.params else contact_names("15dof")
 
 
 def _param_prefix(element: str) -> str:
@@ -522,12 +807,28 @@ def contact_events(res, element: str, t_from: float = 0.0) -> ContactEvents:
     return ContactEvents(tuple(losses), tuple(regains), tuple(flank), changes)
 
 
+def plant_of(res) -> str:
+    """'15dof' for a run of `model(plant='15dof')` (it has the 15-DOF half shafts), else '4dof'."""
+    return "15dof" if "half_shaft_l.c" in res.params else "4dof"
+
+
+def driveline_torque(res) -> np.ndarray:
+    """Torque of the driveline to the wheels [N m] (drive negative, the flange_b convention): the driveline spring
+    of the 4-DOF plant, the sum of the two half shafts of the 15-DOF plant."""
+    if plant_of(res) == "15dof":
+        return res["half_shaft_l.tau"] + res["half_shaft_r.tau"]
+    return res["driveline.tau"]
+
+
 def contact_torque(res, element: str) -> np.ndarray:
     """Torque of a contact element [N m] (drive negative, the flange_b convention); in the plain model, whose
-    gearbox is rigid, the torque the ideal path gear passes to the output (mesh and dog alike)."""
+    gearbox is rigid, the torque the ideal path gear passes to the output (mesh and dog alike; 15-DOF: the
+    rigid mesh's output torque, the synchroniser spring's torque)."""
     try:
         return res[f"{element}.tau"]
     except KeyError:
+        if plant_of(res) == "15dof":
+            return res[f"{element.split('.')[0]}.flange_b.tau"]
         return res[f"path{element[-1] if element.startswith('dog') else element[4]}.flange_b.tau"]
 
 
@@ -572,8 +873,8 @@ def clunk(res, t_from: float) -> dict:
     [N m/s] (half shafts and tyre sidewalls, the clunk a passenger hears and feels)."""
     keep = res.t >= t_from
     tt = res.t[keep]
-    out = {f"peak {e}": float(np.max(np.abs(contact_torque(res, e)[keep]))) for e in CONTACTS}
-    tau = res["driveline.tau"][keep]
+    out = {f"peak {e}": float(np.max(np.abs(contact_torque(res, e)[keep]))) for e in _contacts_of(res)}
+    tau = driveline_torque(res)[keep]
     rate, _ = _rate(tt, tau)
     out["peak driveline"] = float(np.max(np.abs(tau)))
     out["peak driveline rate"] = float(np.max(np.abs(rate)))
@@ -608,11 +909,11 @@ def _damped_fit(tt, y):
     return w / (2 * np.pi), s / math.hypot(s, w), abs(A)
 
 
-def shuffle(res, t_from: float, signal: str = "driveline.tau") -> dict:
+def shuffle(res, t_from: float, signal: str | None = None) -> dict:
     """Shuffle (the first driveline mode) after t_from: frequency [Hz], damping ratio and amplitude of a damped
-    sine fitted to `signal` (plus a linear trend), resampled uniformly."""
+    sine fitted to `signal` (default: `driveline_torque`) plus a linear trend, resampled uniformly."""
     keep = res.t >= t_from
-    tt, y = res.t[keep], res[signal][keep]
+    tt, y = res.t[keep], (driveline_torque(res) if signal is None else res[signal])[keep]
     u, idx = np.unique(tt, return_index=True)
     grid = np.linspace(u[0], u[-1], 2000)
     f, zeta, amp = _damped_fit(grid, np.interp(grid, u, y[idx]))
@@ -652,12 +953,26 @@ def closed_form_shuffle(scenario: str = "tip_in", rec: BacklashRecord = BACKLASH
     return float(np.sqrt(lam[1]) / (2 * np.pi))        # lam[0] = 0: the rigid-body mode
 
 
+def free_vibration_shuffle(rec: BacklashRecord = BACKLASH, tr: Transmission = TRANSMISSION) -> float:
+    """Lowest natural frequency [Hz] of the 15-DOF free-vibration model of the tips' state (`state_15dof`:
+    `dct_powertrain_15dof.model(state, drag=False)`, rigid meshes and synchroniser springs, its clutch modes),
+    linearised: the shuffle the 15-DOF runs should show (the damped frequency of its lowest oscillatory
+    eigenvalue pair)."""
+    from acausal.models import dct_powertrain_15dof as d15
+    state = state_15dof(rec)
+    cm = ac.compile_model(d15.model(state=state, tr=tr, drag=False))
+    ev = np.linalg.eigvals(ac.linearize(cm, modes=d15.modes_of(state)).A)
+    return float(np.min(np.abs(ev[ev.imag > 1e-6]))) / (2 * math.pi)
+
+
 def energy_balance(res, scenario: str, *, backlash: float | None, rec: BacklashRecord = BACKLASH,
                    tr: Transmission = TRANSMISSION) -> dict:
     """Engine work, stored-energy change and dissipation of a run [J], from the record's inertias and springs:
     kinetic energy of every inertia and the body, spring energy of DMF, driveline, tyres and of the contacts
     c/2 (|D| - b/2)^2 beyond the gap; dissipation of the clutches, dampers, vehicle and contacts, and of the drag
-    elements in the run (their loss_power; 'drag' in the result)."""
+    elements in the run (their loss_power; 'drag' in the result). A 15-DOF run: `energy_balance_15dof`."""
+    if plant_of(res) == "15dof":
+        return energy_balance_15dof(res, backlash=backlash, rec=rec, tr=tr)
     p = plant_params(scenario, rec, tr)
     v, gb = tr.vehicle, tr.gearbox
 
@@ -689,6 +1004,54 @@ def energy_balance(res, scenario: str, *, backlash: float | None, rec: BacklashR
     return dict(work=work, stored=ds, dissipated=lost, drag=drag_loss, residual=work - ds - lost)
 
 
+def _springs_15dof(tr: Transmission = TRANSMISSION) -> dict:
+    """Spring-damper of the 15-DOF plant -> stiffness [N m/rad] (transmission record); sync1/2 the synchronisers'
+    (a SpringDamper in the plain model, the dog-tooth ElastoBacklash with backlash)."""
+    e, f, gb, sy, v = tr.engine, tr.dmf, tr.gearbox, tr.synchronisers, tr.vehicle
+    c = {"crankshaft": e.c_crankshaft, "dmf_spring": f.c, "input_shaft1": gb.c_input_shaft,
+         "input_shaft2": gb.c_input_shaft, "output_shaft1": gb.c_output_shaft, "output_shaft2": gb.c_output_shaft,
+         "sync1": sy.c, "sync2": sy.c}
+    for s in ("l", "r"):
+        c.update({f"half_shaft_{s}": gb.c_half_shaft, f"tyre_sidewall_{s}": v.c_tyre_sidewall,
+                  f"tyre_slip_{s}": v.c_tyre})
+    return c
+
+
+def energy_balance_15dof(res, *, backlash: float | None, rec: BacklashRecord = BACKLASH,
+                         tr: Transmission = TRANSMISSION) -> dict:
+    """Energy balance of a 15-DOF run [J] from the transmission record: kinetic energy of every inertia,
+    spring energy c/2 phi_rel^2 of its shafts, DMF, tyres (and synchronisers without backlash), contact energy
+    c/2 (|D| - b/2)^2 of the meshes and dog teeth beyond their gap (b, c, phi_rel0 of the run); dissipation:
+    loss_power of the springs, contacts, clutches, road load and the drag elements ('drag'); potential: the road
+    load's work on a grade. residual = work - stored - dissipated - potential."""
+    def integral(y):
+        return float(np.sum(np.diff(res.t) * 0.5 * (y[1:] + y[:-1])))
+    J = {b: j for b, (j, _) in _speed_factors_15dof(rec, tr).items()}
+    stored = sum(0.5 * j * res[f"{n}.w"] ** 2 for n, j in J.items())
+    springs = _springs_15dof(tr)
+    contacts = _contacts_of(res) if backlash is not None else ()
+    for n, c in springs.items():
+        if n not in contacts:
+            stored = stored + 0.5 * c * res[f"{n}.phi_rel"] ** 2
+    loss = sum(res[f"{n}.loss_power"] for n in (*springs, "clutch1", "clutch2", "road_load"))
+    for e in contacts:
+        if e in springs:
+            loss = loss - res[f"{e}.loss_power"]          # counted below with the contacts
+        pre = _param_prefix(e)
+        b, c = res.params[f"{pre}.b"], res.params[f"{pre}.c"]
+        D = res[f"{e}.phi_rel"] - res.params[f"{pre}.phi_rel0"]
+        stored = stored + 0.5 * c * np.maximum(np.abs(D) - b / 2, 0.0) ** 2
+        loss = loss + res[f"{e}.loss_power"]
+    drag = [f"{n}.loss_power" for n in drag_names() if f"{n}.loss_power" in res]
+    drag_loss = integral(sum(res[n] for n in drag)) if drag else 0.0
+    work = integral(res["engine_source.power"])
+    ds = float(stored[-1] - stored[0])
+    lost = integral(loss) + drag_loss
+    potential = integral(res["road_load.potential_power"])
+    return dict(work=work, stored=ds, dissipated=lost, drag=drag_loss, potential=potential,
+                residual=work - ds - lost - potential)
+
+
 # -- the backlash study ----------------------------------------------------------------------------------------------
 def _impact_metric(res, element: str, t_from: float) -> float:
     value = impact_torque(res, element, t_from)
@@ -708,30 +1071,33 @@ def _clunk_metric(res, t_from: float) -> float:
 
 
 def backlash_study(scenario: str = "tip_in", sizes=None, *, drag: bool = True, rec: BacklashRecord = BACKLASH,
-                   tr: Transmission = TRANSMISSION, scheduler="serial", metrics: dict | None = None, **kw):
+                   tr: Transmission = TRANSMISSION, scheduler="serial", metrics: dict | None = None,
+                   plant: str = "4dof", **kw):
     """Impact torque against backlash size: one compiled model (`model(scenario, backlash=1)`), the sizes
     (multiples of the record's backlash, default rec.sizes) as runtime parameters through `ac.sweep`
     (`backlash_params`). Metrics per case: impact torque of each contact (`impact_torque` after the tip or the
     shift command), contact losses, peak driveline torque rate. Returns (SweepResult, DataFrame with a `scale`
-    column). `metrics` adds name -> function(result) metrics (module-level functions for worker processes)."""
+    column). `metrics` adds name -> function(result) metrics (module-level functions for worker processes).
+    plant: '4dof' or '15dof' (`model`)."""
     import pandas as pd
     sizes = tuple(rec.sizes if sizes is None else sizes)
     for s in sizes:
         _check(scenario, s, drag)
-    cm = ac.compile_model(model(scenario=scenario, backlash=1.0, drag=drag, rec=rec, tr=tr))
-    table = pd.DataFrame([backlash_params(s, scenario, rec, tr, drag=drag) for s in sizes])
+    _check_plant(plant, scenario)
+    cm = ac.compile_model(model(scenario=scenario, backlash=1.0, drag=drag, rec=rec, tr=tr, plant=plant))
+    table = pd.DataFrame([backlash_params(s, scenario, rec, tr, drag=drag, plant=plant) for s in sizes])
     t_from = _after(scenario, rec)
     extra, metrics = dict(metrics or {}), {"clunk rate": functools.partial(_clunk_metric, t_from=t_from),
                                            "energy residual": functools.partial(_energy_metric, scenario=scenario)}
     metrics.update(extra)
-    for e in CONTACTS:
+    for e in contact_names(plant, rec):
         metrics[f"impact {e}"] = functools.partial(_impact_metric, element=e, t_from=t_from)
         metrics[f"losses {e}"] = functools.partial(_losses_metric, element=e, t_from=t_from)
-    run = dict(SOLVER)
+    run = solver_of(plant)
     run.update(kw)
     sw = ac.sweep(cm, table, t_end=run.pop("t_end", t_end_of(scenario, rec)),
-                  x0=initial_state(scenario, backlash=1.0, drag=drag, rec=rec, tr=tr), metrics=metrics, scheduler=scheduler,
-                  **run)
+                  x0=initial_state(scenario, backlash=1.0, drag=drag, rec=rec, tr=tr, plant=plant), metrics=metrics,
+                  scheduler=scheduler, **run)
     df = sw.to_pandas()
     df.insert(0, "scale", [sizes[i] for i in range(len(df))])
     return sw, df
@@ -757,10 +1123,11 @@ def summary(res, scenario: str, *, backlash: float | None, rec: BacklashRecord =
     t_from = _after(scenario, rec)
     out = {"clunk": clunk(res, t_from), "shuffle": shuffle(res, _shuffle_start(scenario, rec)),
            "energy": energy_balance(res, scenario, backlash=backlash, rec=rec, tr=tr)}
-    out["impact"] = {e: impact_torque(res, e, t_from) if backlash is not None else None for e in CONTACTS}
+    elements = _contacts_of(res)
+    out["impact"] = {e: impact_torque(res, e, t_from) if backlash is not None else None for e in elements}
     out["stats"] = dict(res.stats)
-    out["traverse"] = {e: traverse_time(res, e, t_from) if backlash is not None else None for e in CONTACTS}
-    out["contacts"] = {e: contact_events(res, e, t_from) for e in CONTACTS} if backlash is not None else {}
+    out["traverse"] = {e: traverse_time(res, e, t_from) if backlash is not None else None for e in elements}
+    out["contacts"] = {e: contact_events(res, e, t_from) for e in elements} if backlash is not None else {}
     if scenario == "shift":
         out["quality"] = sc.metrics(res, SHIFT)
     return out

@@ -1,0 +1,307 @@
+"""Gear-mesh and dog-tooth backlash on the 15-DOF plant (acausal.models.dct_backlash, plant='15dof') against
+independent checks.
+
+Checks: the quasi-static start is at rest relative (every contact and shaft keeps its torque until the tip);
+with zero backlash and the rigid meshes (dog teeth only) the model is the plain 15-DOF model to the solver
+tolerance over the whole run; with zero backlash and the mesh contacts it stays within the phase drift that the
+mesh compliance's shift of the shuffle frequency causes (the two models' lowest modes from `ac.linearize`);
+with backlash, the engaged path's contacts are lost near the instant the plain model's synchroniser torque
+changes sign and regained on the other flank during tip-in and tip-out, at located events; the impact torque
+grows with the backlash size (0, 1 and 2 x nominal in CI, the record's sizes slow; one compiled model through
+ac.sweep); the energy balance of every run (engine work = kinetic and spring energy change + dissipation, incl.
+the contacts' energy beyond the gap), written out here from the model's components; the shuffle frequency
+against the lowest mode of the free-vibration model of the state (`dct_powertrain_15dof.model`, linearised);
+`add_plant`'s default unchanged; typed errors.
+
+CI runs are 0.8 s long (the tip at 0.2 s, 1.5 shuffle periods after it), those of the shuffle fit the record's
+1.2 s; the full runs without drag are slow.
+"""
+
+import math
+
+import numpy as np
+import pytest
+
+import acausal as ac
+from acausal.errors import ModelError
+from acausal.library.rotational import ElastoBacklash, IdealGear, Inertia, SpringDamper
+from acausal.library.rotational.gears import BacklashGear
+from acausal.models import dct_backlash as bl
+from acausal.models import dct_powertrain_15dof as d15
+from acausal.models.params.backlash import BACKLASH as REC
+from acausal.models.params.transmission import TRANSMISSION as TR
+
+T_END = 0.8
+_RUNS = {}
+_MODELS = {}
+
+
+def model_of(scenario, backlash, drag=True, meshes=True):
+    """The model a run uses (for the energy balance written out from its components)."""
+    return bl.model(scenario=scenario, backlash=backlash, drag=drag, plant="15dof", meshes=meshes)
+
+
+def run(scenario, backlash, t_end=T_END, drag=True, meshes=True):
+    """The runs of this module, simulated once. Tip-in and tip-out differ only in runtime parameter values (the
+    throttle levels, the contacts' b and flank offsets), and the compile cache keys a model by structure and
+    name: each structure (plain, contacts, dog teeth only; with or without drag) is compiled once under the
+    name of its tip-out model, then run as `bl.simulate` runs it (its own values, its quasi-static x0,
+    bl.solver_of('15dof'))."""
+    key = (scenario, backlash, t_end, drag, meshes)
+    if key not in _RUNS:
+        shared = model_of("tip_out", None if backlash is None else 1.0, drag, meshes).name
+        m = bl.model(scenario=scenario, backlash=backlash, drag=drag, plant="15dof", meshes=meshes, name=shared)
+        cm = ac.compile_model(m)
+        res = ac.simulate(cm, t_end, x0=bl.initial_state(scenario, backlash=backlash, drag=drag, plant="15dof",
+                                                         meshes=meshes), **bl.solver_of("15dof"))
+        _RUNS[key], _MODELS[key] = res, m
+    return _RUNS[key]
+
+
+def on_grid(res, name, grid):
+    u, i = np.unique(res.t, return_index=True)
+    y = res[name] if isinstance(name, str) else name
+    return np.interp(grid, u, y[i])
+
+
+def integral(t, y):
+    return float(np.sum(np.diff(t) * 0.5 * (y[1:] + y[:-1])))
+
+
+def engaged():
+    """(path, gear) of the tips: the record's gear on its clutch's path."""
+    return (1 if REC.gear % 2 else 2), REC.gear
+
+
+def engaged_elements():
+    k, g = engaged()
+    return (f"mesh{g}.backlash", f"sync{k}")
+
+
+def energy_terms(res, m):
+    """(work, stored change, dissipated) [J] from the components of model m: kinetic energy of every Inertia,
+    c/2 phi_rel^2 of every SpringDamper, c/2 (|D| - b/2)^2 of every ElastoBacklash (BacklashGear: its inner
+    'backlash') with the run's b, c, phi_rel0, the loss power of every component that has one; the engine's
+    work tau w."""
+    kin = np.zeros_like(res.t)
+    pot = np.zeros_like(res.t)
+    loss = np.zeros_like(res.t)
+    n_loss = 0
+    for name, comp in m.components.items():
+        if isinstance(comp, Inertia):
+            kin = kin + 0.5 * res.params[f"{name}.J"] * res[f"{name}.w"] ** 2
+            continue
+        if isinstance(comp, SpringDamper):
+            pot = pot + 0.5 * res.params[f"{name}.c"] * res[f"{name}.phi_rel"] ** 2
+        elem = f"{name}.backlash" if isinstance(comp, BacklashGear) else name
+        if isinstance(comp, (ElastoBacklash, BacklashGear)):
+            b, c, off = (res.params[f"{name}.{p}"] for p in ("b", "c", "phi_rel0"))
+            D = res[f"{elem}.phi_rel"] - off
+            pot = pot + 0.5 * c * np.maximum(np.abs(D) - b / 2, 0.0) ** 2
+        try:
+            loss = loss + res[f"{elem}.loss_power"]
+            n_loss += 1
+        except KeyError:
+            pass
+    assert n_loss > 20
+    work = integral(res.t, res["engine_source.tau"] * res["engine.w"])
+    return work, float((kin[-1] + pot[-1]) - (kin[0] + pot[0])), integral(res.t, loss)
+
+
+def lowest_mode(cm, op=None, params=None, modes=None):
+    """Lowest oscillatory eigenfrequency [Hz] of a compiled model linearised at op."""
+    ev = np.linalg.eigvals(ac.linearize(cm, op, modes=modes, params=params).A)
+    osc = ev[ev.imag > 1e-6]
+    return float(np.min(np.abs(osc))) / (2 * math.pi)
+
+
+# -- the plant option -----------------------------------------------------------------------------------------------
+def test_add_plant_default_is_unchanged_and_the_option_replaces_the_contacts():
+    plain = d15.model(drag=False)
+    for g in range(1, 7):
+        assert type(plain.components[f"mesh{g}"]) is IdealGear
+    for k in (1, 2):
+        assert type(plain.components[f"sync{k}"]) is SpringDamper
+    m = model_of("tip_in", 1.0, drag=False)
+    k, g = engaged()
+    held = {k: g, 3 - k: g + 1}
+    for path, gear in held.items():
+        assert isinstance(m.components[f"mesh{gear}"], BacklashGear)
+        s = m.components[f"sync{path}"]
+        assert isinstance(s, ElastoBacklash)
+        # the dog teeth are the plant's synchroniser spring
+        assert s.value("c") == TR.synchronisers.c and s.value("d") == TR.synchronisers.d
+        assert m.components[f"mesh{gear}"].value("c") == pytest.approx(REC.c_mesh(gear, TR))
+    for free in set(range(1, 7)) - set(held.values()):
+        assert type(m.components[f"mesh{free}"]) is IdealGear
+    dog = model_of("tip_in", 1.0, drag=False, meshes=False)
+    assert all(type(dog.components[f"mesh{x}"]) is IdealGear for x in range(1, 7))
+    assert isinstance(dog.components["sync1"], ElastoBacklash)
+
+
+# -- the quasi-static start --------------------------------------------------------------------------------------------
+def test_the_start_is_quasi_static():
+    res = run("tip_out", 1.0)
+    before, after = res.t < REC.t_tip - 1e-9, res.t > REC.t_tip
+    for e in (*bl.contact_names("15dof"), "half_shaft_l", "input_shaft2", "output_shaft1"):
+        tau = bl.contact_torque(res, e) if "." in e or e.startswith("sync") else res[f"{e}.tau"]
+        # before the tip every torque only drifts with the engine map along the speed; afterwards the shuffle
+        assert np.ptp(tau[before]) < 0.02 * np.ptp(tau[after]) + 0.05, e
+    for e in bl.contact_names("15dof"):
+        assert not [x for x in bl.contact_events(res, e).losses if x < REC.t_tip], e
+
+
+# -- zero backlash = the model without backlash -------------------------------------------------------------------
+NAMES = ("engine.w", "clutch_drum.w", "pinions2.w", "sync_hub2.w", "carrier.w", "vehicle.w", "half_shaft_l.tau",
+         "dmf_spring.tau", "sync2.tau", "sync1.tau", "input_shaft1.tau")
+
+
+def test_zero_backlash_with_rigid_meshes_is_the_plain_model():
+    plain, zero = run("tip_out", None), run("tip_out", 0.0, meshes=False)
+    assert zero.params["sync1.b"] == 0.0 and zero.params["sync2.b"] == 0.0
+    grid = np.linspace(0.0, T_END, 1601)
+    for n in NAMES:
+        a, b = on_grid(plain, n, grid), on_grid(zero, n, grid)
+        assert np.max(np.abs(a - b)) <= 2e-5 * np.max(np.abs(a)), n
+    for e in ("sync1", "sync2"):
+        assert not bl.contact_events(zero, e).losses
+
+
+def test_zero_backlash_with_mesh_contacts_follows_the_plain_model():
+    plain, zero = run("tip_out", None), run("tip_out", 0.0)
+    before = np.linspace(0.0, REC.t_tip, 201)
+    for n in NAMES:
+        # torques to 1 mN m: the idle path's synchroniser carries only 1.4 N m, and its small transient from the
+        # engine map's drift along the speed (about 0.2 mN m) sees the mesh compliance
+        a, b = on_grid(plain, n, before), on_grid(zero, n, before)
+        assert np.max(np.abs(a - b)) <= 1e-5 * np.max(np.abs(a)) + (1e-3 if n.endswith(".tau") else 0.0), n
+    # after the tip the only difference is the meshes' compliance in series: the shuffle runs slower by df
+    # (the lowest modes of the two models linearised at their start, contacts closed), a phase drift
+    # 2 pi df (t - t_tip) of an oscillation of at most the plain run's peak-to-peak
+    k = engaged()[0]
+    modes = {f"clutch{k}": "stuck", f"clutch{3 - k}": "free"}
+    f_plain = lowest_mode(ac.compile_model(_MODELS["tip_out", None, T_END, True, True]), plain.at(0.0), modes=modes)
+    f_zero = lowest_mode(ac.compile_model(_MODELS["tip_out", 0.0, T_END, True, True]), zero.at(0.0),
+                         params=bl.backlash_params(0.0, "tip_out", plant="15dof"), modes=modes)
+    df = f_plain - f_zero
+    assert 0 < df < 0.002 * f_plain
+    grid = np.linspace(0.0, T_END, 1601)
+    drift = 2 * math.pi * df * (T_END - REC.t_tip)
+    for n in NAMES:
+        a, b = on_grid(plain, n, grid), on_grid(zero, n, grid)
+        bound = 1.5 * drift * np.ptp(a[grid > REC.t_tip]) + 1e-4 * np.max(np.abs(a))
+        assert np.max(np.abs(a - b)) <= bound, n
+
+
+# -- contact loss and regain --------------------------------------------------------------------------------------
+@pytest.mark.parametrize("scenario, final_flank", [("tip_in", 1), ("tip_out", -1)])
+def test_contact_is_lost_and_regained(scenario, final_flank):
+    res, plain = run(scenario, 1.0), run(scenario, None)
+    k = engaged()[0]
+    tau = plain[f"sync{k}.tau"]                      # the plain model's engaged synchroniser, drive negative
+    flip = np.flatnonzero((np.sign(tau[1:]) != np.sign(tau[:-1])) & (plain.t[1:] > REC.t_tip))
+    t_rev = plain.t[flip[0] + 1]
+    events = set(res.t[1:][np.diff(res.t) == 0])     # instants held twice: located events
+    for e in engaged_elements():
+        ev = bl.contact_events(res, e)
+        assert ev.losses and ev.regains, e
+        assert min(ev.losses) > REC.t_tip
+        assert abs(ev.losses[0] - t_rev) < 0.02, (e, ev.losses[0], t_rev)
+        assert set(ev.losses) <= events and set(ev.regains) <= events, e
+        state = bl.contact_state(res, e)
+        assert state[0] == -final_flank
+        t_land = bl.landing(res, e, REC.t_tip)
+        assert t_land > ev.losses[0]
+        assert state[np.searchsorted(res.t, t_land, side="right") - 1] == final_flank
+        assert final_flank in ev.regained_flank
+        assert len(ev.regains) in (len(ev.losses), len(ev.losses) - 1)
+        # at a located loss the deflection is on the gap's edge
+        pre = e.split(".")[0]
+        D = res[f"{e}.phi_rel"] - res.params[f"{pre}.phi_rel0"]
+        i = np.searchsorted(res.t, ev.losses[0])
+        assert abs(abs(D[i]) - res.params[f"{pre}.b"] / 2) <= 1e-9 * res.params[f"{pre}.b"]
+    assert bl.clunk(res, REC.t_tip)["peak driveline rate"] > 1.2 * bl.clunk(plain, REC.t_tip)["peak driveline rate"]
+
+
+# -- impact torque against backlash size ----------------------------------------------------------------------------
+@pytest.mark.parametrize("sizes", [(1.0, 2.0), pytest.param((0.5, 1.0, 2.0), marks=pytest.mark.slow)],
+                         ids=["1-2", "0.5-1-2"])
+def test_impact_torque_grows_with_backlash(sizes):
+    m = model_of("tip_out", 1.0)
+
+    def residual(res):
+        work, stored, lost = energy_terms(res, m)
+        return (work - stored - lost) / (abs(work) + abs(stored) + lost)
+    sw, df = bl.backlash_study("tip_out", sizes, plant="15dof", t_end=0.45, metrics={"own residual": residual})
+    assert not sw.failures
+    assert np.all(np.abs(df["own residual"]) <= 1e-7)
+    zero = run("tip_out", 0.0)
+    for e in engaged_elements():
+        impacts = list(df[f"impact {e}"])
+        assert all(b > a for a, b in zip(impacts, impacts[1:])), (e, impacts)
+        assert impacts[0] > bl.impact_torque(zero, e, REC.t_tip)
+    nominal = run("tip_out", 1.0)
+    i = sizes.index(1.0)
+    for e in engaged_elements():
+        assert df[f"impact {e}"][i] == pytest.approx(bl.impact_torque(nominal, e, REC.t_tip), rel=1e-3)
+
+
+# -- energy balance of every run ----------------------------------------------------------------------------------
+@pytest.mark.parametrize("scenario, backlash, drag, meshes",
+                         [("tip_in", 1.0, True, True), ("tip_out", 1.0, True, True), ("tip_out", 0.0, True, True),
+                          ("tip_out", None, True, True), ("tip_out", 0.0, True, False),
+                          ("tip_in", None, True, True),
+                          pytest.param("tip_in", 1.0, False, True, marks=pytest.mark.slow),
+                          pytest.param("tip_out", 1.0, False, True, marks=pytest.mark.slow)])
+def test_energy_balance(scenario, backlash, drag, meshes):
+    t_end = T_END if drag else REC.t_end
+    res = run(scenario, backlash, t_end=t_end, drag=drag, meshes=meshes)
+    m = _MODELS[scenario, backlash, t_end, drag, meshes]
+    work, stored, lost = energy_terms(res, m)
+    scale = abs(work) + abs(stored) + lost
+    assert lost > 0 and work != 0
+    # 1e-7 of the energy turnover (0.4-1.8 mJ; the residual is the trapezoidal rule's error, ~0.1 mJ)
+    assert abs(work - stored - lost) <= 1e-7 * scale, (work, stored, lost)
+    own = bl.energy_balance(res, scenario, backlash=backlash)
+    assert own["residual"] == pytest.approx(work - stored - lost, abs=1e-7 * scale)
+    if drag:
+        assert own["drag"] > 0
+    if backlash:
+        # the contacts dissipate 0.04-0.08 J: a balance that left them out would fail
+        contact_loss = sum(integral(res.t, res[f"{e}.loss_power"]) for e in bl.contact_names("15dof"))
+        assert contact_loss > 10 * 1e-7 * scale
+
+
+# -- shuffle -------------------------------------------------------------------------------------------------------
+@pytest.fixture(scope="module")
+def free_vibration():
+    """Lowest oscillatory mode [Hz] of the free-vibration model of the tips' state (no drag; the rigid meshes
+    and synchroniser springs of dct_powertrain_15dof.model)."""
+    state = bl.state_15dof()
+    assert state == "2nd_c2_sync1_3rd"
+    return lowest_mode(ac.compile_model(d15.model(state=state, drag=False)), modes=d15.modes_of(state))
+
+
+@pytest.mark.parametrize("scenario, backlash", [("tip_in", 1.0), ("tip_out", 1.0), ("tip_out", None)])
+def test_shuffle_frequency_is_the_lowest_mode_of_the_free_vibration_model(scenario, backlash, free_vibration):
+    assert 2.0 < free_vibration < 10.0                 # dct_physics.md 2.3 plausibility band
+    fit = bl.shuffle(run(scenario, backlash, t_end=REC.t_end), REC.t_tip + REC.tip_duration + 0.05)
+    tol = 0.003 if backlash is None else 0.015        # the contacts reopen in the first shuffle swings
+    assert fit["frequency"] == pytest.approx(free_vibration, rel=tol)
+    assert 0 < fit["damping ratio"] < 0.2
+    assert bl.free_vibration_shuffle() == pytest.approx(free_vibration, rel=1e-9)
+
+
+# -- errors ----------------------------------------------------------------------------------------------------------
+def test_typed_errors():
+    with pytest.raises(ModelError, match="plant"):
+        bl.model(plant="7dof")
+    with pytest.raises(ModelError, match="shift"):
+        bl.model(scenario="shift", plant="15dof")
+    with pytest.raises(ModelError, match="meshes"):
+        bl.model(meshes=False)
+    with pytest.raises(ModelError, match="backlash"):
+        m = ac.Model("x")
+        d15.add_plant(m, TR, None, backlash={2: {"gear": 3, "dog": {}}}, clutch_forces={1: 1.0, 2: 0.0})
+    with pytest.raises(ModelError, match="couple"):
+        d15.add_plant(ac.Model("y"), TR, None, backlash={2: {"gear": 2, "dog": {}}})
