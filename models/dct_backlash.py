@@ -1138,9 +1138,10 @@ def _fmt(x, f="{:.4g}"):
 
 
 def report(out: str | Path = "out", scenarios=SCENARIOS, *, rec: BacklashRecord = BACKLASH,
-           tr: Transmission = TRANSMISSION, sizes=None, scheduler="serial") -> Path:
+           tr: Transmission = TRANSMISSION, sizes=None, scheduler="serial", plants=PLANTS) -> Path:
     """Simulate every scenario without backlash (the plain model) and with the record's backlash, and the
-    backlash study of the tips; write `<out>/dct_backlash.md` with the tables and the plots."""
+    backlash study of the tips; write `<out>/dct_backlash.md` with the tables and the plots. `plants`: the
+    4-DOF plant's sections and/or the 15-DOF plant's (tips only, `_report_15dof`)."""
     import matplotlib
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
@@ -1167,7 +1168,7 @@ def report(out: str | Path = "out", scenarios=SCENARIOS, *, rec: BacklashRecord 
             f"t = {rec.t_tip} s over {rec.tip_duration} s. Impact torque: the peak contact torque over 20 ms "
             "after the contact lands on the new flank; clunk: the peak rate of the driveline (half-shaft) "
             "torque; shuffle: damped sine fitted to the driveline torque after the transient.", ""]
-    for scn in scenarios:
+    for scn in scenarios if "4dof" in plants else ():
         _check(scn, 1.0)
         results, summ = {}, {}
         for b, drag in labels:
@@ -1255,9 +1256,102 @@ def report(out: str | Path = "out", scenarios=SCENARIOS, *, rec: BacklashRecord 
             fig.savefig(png, dpi=90)
             plt.close(fig)
             text += ["", f"![{scn} study]({png.name})", ""]
+    if "15dof" in plants:
+        text += _report_15dof(out, [s for s in scenarios if s != "shift"], rec=rec, tr=tr, sizes=sizes,
+                              scheduler=scheduler)
     path = out / "dct_backlash.md"
     path.write_text("\n".join(text), encoding="utf-8")
     return path
+
+
+def _report_15dof(out: Path, scenarios, *, rec: BacklashRecord, tr: Transmission, sizes, scheduler) -> list:
+    """The 15-DOF sections of the report: per tip the plain 15-DOF model and the one with the record's backlash
+    (both with drag), their table and plot, the backlash study; the free-vibration shuffle; wall times."""
+    import time
+
+    import matplotlib.pyplot as plt
+    t_start = time.perf_counter()
+    labels = {None: "15-DOF, no backlash (rigid meshes)", 1.0: "15-DOF, with backlash (nominal)"}
+    f_fv = free_vibration_shuffle(rec, tr)
+    k = 1 if rec.gear % 2 else 2
+    names = contact_names("15dof", rec)
+    text = ["## The 15-DOF plant: tip-in and tip-out", "",
+            f"`model(plant='15dof')`: the 15-DOF powertrain of `dct_powertrain_15dof.add_plant` in state "
+            f"{state_15dof(rec)} (gear {rec.gear} on clutch {k}, gear {gears_15dof(rec)[3 - k]} held by the other "
+            "synchroniser), with `add_plant(backlash=...)`: the held gears' meshes as BacklashGear (record mesh "
+            "stiffness, damping and backlash at the gear's angle), the synchronisers' dog teeth as ElastoBacklash "
+            "(the plant's synchroniser spring, record dog backlash); engine map and throttle ramp as above, the "
+            "road load of dct_shift_15dof, the drag record's nonlinear elements (`powertrain_drag.add_drag`, "
+            "the state's constant mesh loads). Solver: " + ", ".join(f"{a}={b}" for a, b in
+                                                                    solver_of("15dof").items())
+            + " (through the compiled segment kernel; `benchmarks/backlash_15dof.py` compares BDF).", "",
+            f"Shuffle of the free-vibration model of {state_15dof(rec)} (`dct_powertrain_15dof.model`, no drag, "
+            f"linearised, lowest mode): {f_fv:.4g} Hz.", ""]
+    for scn in scenarios:
+        results, summ = {}, {}
+        for b in labels:
+            res = simulate(scn, backlash=b, rec=rec, tr=tr, plant="15dof")
+            results[b], summ[b] = res, summary(res, scn, backlash=b, rec=rec, tr=tr)
+        text += [f"### {scn}, 15-DOF", "", "| | " + " | ".join(labels[c] for c in results) + " |",
+                 "|---|" + "---:|" * len(results)]
+        rows = [("peak driveline (half shafts) torque [N m]", lambda s: s["clunk"]["peak driveline"]),
+                ("clunk: peak driveline torque rate [N m/s]", lambda s: s["clunk"]["peak driveline rate"])]
+        rows += [(f"impact torque {e} [N m]", lambda s, e=e: s["impact"][e]) for e in names]
+        rows += [(f"gap traverse time {e} [ms]",
+                  lambda s, e=e: None if s["traverse"][e] is None else 1e3 * s["traverse"][e]) for e in names]
+        rows += [(f"contact losses / regains {e}",
+                  lambda s, e=e: (f"{len(s['contacts'][e].losses)} / {len(s['contacts'][e].regains)}"
+                                  if s["contacts"] else None)) for e in names]
+        rows += [("shuffle frequency [Hz]", lambda s: s["shuffle"]["frequency"]),
+                 ("shuffle damping ratio", lambda s: s["shuffle"]["damping ratio"]),
+                 ("shuffle amplitude [N m]", lambda s: s["shuffle"]["amplitude"]),
+                 ("energy: engine work [J]", lambda s: s["energy"]["work"]),
+                 ("energy: stored change [J]", lambda s: s["energy"]["stored"]),
+                 ("energy: dissipated [J]", lambda s: s["energy"]["dissipated"]),
+                 ("energy: of it by the drag elements [J]", lambda s: s["energy"]["drag"]),
+                 ("energy: residual [J]", lambda s: s["energy"]["residual"]),
+                 ("solver steps (RK45)", lambda s: s["stats"]["nsteps"]),
+                 ("simulation wall time, this run [s]", lambda s: s["stats"]["wall_time"])]
+        for lab, fn in rows:
+            text.append(f"| {lab} | " + " | ".join(v if isinstance(v := fn(summ[c]), str) else _fmt(v)
+                                                   for c in results) + " |")
+        text.append("")
+        fig, axes = plt.subplots(4, 1, figsize=(8, 10), sharex=True)
+        g = rec.gear
+        for c, res in results.items():
+            lab = labels[c]
+            axes[0].plot(res.t, res["engine.w"], label=lab)
+            axes[1].plot(res.t, -contact_torque(res, f"mesh{g}.backlash"), label=f"mesh {g}, {lab}")
+            axes[1].plot(res.t, -contact_torque(res, f"sync{k}"), "--", label=f"dog teeth {k}, {lab}")
+            axes[2].plot(res.t, -contact_torque(res, names[0] if k == 2 else names[2]), label=f"idle mesh, {lab}")
+            axes[3].plot(res.t, -driveline_torque(res), label=lab)
+        for ax, lab in zip(axes, ("engine speed [rad/s]", "contact torque, drive +ve [N m]",
+                                  "idle path's mesh torque [N m]", "half shafts' torque, drive +ve [N m]")):
+            ax.set_ylabel(lab, fontsize=8)
+            ax.grid(True)
+            ax.legend(fontsize=6)
+        axes[-1].set_xlabel("t [s]")
+        fig.tight_layout()
+        png = out / f"dct_backlash_15dof_{scn}.png"
+        fig.savefig(png, dpi=90)
+        for ax in axes:
+            ax.set_xlim(rec.t_tip, rec.t_tip + 0.2)
+        fig.savefig(out / f"dct_backlash_15dof_{scn}_zoom.png", dpi=90)
+        plt.close(fig)
+        text += [f"![{scn} 15-DOF]({png.name})", "",
+                 f"Zoom on the transient: ![{scn} 15-DOF zoom](dct_backlash_15dof_{scn}_zoom.png)", ""]
+        _, df = backlash_study(scn, sizes, rec=rec, tr=tr, scheduler=scheduler, plant="15dof")
+        cols = [c for c in df.columns if c.startswith("impact")] + ["clunk rate", "energy residual"]
+        text += [f"#### {scn}, 15-DOF: impact torque against backlash size (ac.sweep, one compiled model)", "",
+                 "| backlash scale | " + " | ".join(cols) + " | losses (engaged mesh) |",
+                 "|---:|" + "---:|" * (len(cols) + 1)]
+        for _, row in df.iterrows():
+            text.append(f"| {row['scale']:g} | " + " | ".join(_fmt(row[c]) for c in cols)
+                        + f" | {_fmt(row[f'losses mesh{g}.backlash'], '{:.0f}')} |")
+        text.append("")
+    text += [f"Wall time of the 15-DOF sections (compilation, from the cache if warm, the runs, the studies, the "
+             f"plots): {time.perf_counter() - t_start:.1f} s.", ""]
+    return text
 
 
 def main(argv=None) -> int:
@@ -1266,19 +1360,26 @@ def main(argv=None) -> int:
     ap.add_argument("--out", default="out")
     ap.add_argument("--workers", default="serial",
                     help="ac.sweep scheduler of the backlash study: 'serial' (default) or a number of processes")
+    ap.add_argument("--plant", default="all", help="'4dof', '15dof' (tips only) or 'all' (default)")
     args = ap.parse_args(argv)
     scenarios = SCENARIOS if args.scenario == "all" else (args.scenario,)
     for s in scenarios:
         _check(s, 1.0)
+    plants = PLANTS if args.plant == "all" else (args.plant,)
+    for p in plants:
+        _check_plant(p, "tip_in")
     workers = args.workers if args.workers == "serial" else int(args.workers)
-    print(report(args.out, scenarios, scheduler=workers))
+    print(report(args.out, scenarios, scheduler=workers, plants=plants))
     return 0
 
 
 __all__ = ["model", "simulate", "initial_state", "quasi_static", "backlash_params", "backlash_study", "report",
            "add_backlash_gearbox", "path_contacts", "CosineRamp", "contact_state", "contact_events", "landing",
            "impact_torque", "traverse_time", "clunk", "shuffle", "closed_form_shuffle", "energy_balance", "summary",
-           "RUN", "SCENARIOS", "shift_gearbox", "add_backlash_drag", "drag_torques", "drag_elements", "drag_names"]
+           "RUN", "SCENARIOS", "shift_gearbox", "add_backlash_drag", "drag_torques", "drag_elements", "drag_names",
+           "PLANTS", "SOLVER_15DOF", "solver_of", "gears_15dof", "state_15dof", "contact_names", "quasi_static_15dof",
+           "initial_state_15dof", "model_15dof", "drag_torques_15dof", "energy_balance_15dof", "free_vibration_shuffle",
+           "plant_of", "driveline_torque"]
 
 if __name__ == "__main__":
     sys.exit(main())
