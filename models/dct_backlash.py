@@ -44,7 +44,20 @@ is the plain model (the rigid gearbox of add_gearbox). Every element's b and phi
 phi_rel0 = s b / 2 puts the initial contact flank (sign s) at phi_rel = -T / c whatever b, so one compiled
 model and one initial state serve a whole backlash study (`backlash_study`, through `ac.sweep`).
 
-Run: `python -m acausal.models.dct_backlash --scenario all --out out` writes `<out>/dct_backlash.md` and plots.
+The 15-DOF plant (`model(plant='15dof')`, tips only): the powertrain of `dct_powertrain_15dof.add_plant` in the
+state `state_15dof` (record.gear on its clutch, the next gear held by the other synchroniser), with
+`add_plant(backlash=...)`: each held gear's mesh a BacklashGear (the record's mesh stiffness, damping and
+backlash at the gear's angle; the plant's meshes are rigid, so this adds the mesh compliance and the gear's DOF)
+and each synchroniser's dog teeth an ElastoBacklash with the plant's synchroniser spring (with b = 0 the
+free-vibration model's spring; `meshes=False` keeps the rigid meshes). Road load of dct_shift_15dof, drag by
+`powertrain_drag.add_drag(state, linearised=False)` (the state's mesh loads, constant); the quasi-static start
+is walked through the 15-DOF chain (`quasi_static_15dof`); the contacts are `contact_names('15dof')`
+(mesh<g>.backlash, sync<k>); the shuffle reference is the free-vibration model's lowest mode
+(`free_vibration_shuffle`). RK45 through the compiled segment kernel, chosen by measurement
+(benchmarks/backlash_15dof.py: 10-20 x faster than BDF on these runs).
+
+Run: `python -m acausal.models.dct_backlash --scenario all --out out` writes `<out>/dct_backlash.md` and plots
+(`--plant 4dof` or `15dof` for one plant).
 """
 
 from __future__ import annotations
@@ -567,7 +580,8 @@ def model_15dof(*, scenario: str = "tip_in", backlash: float | None = 1.0, drag:
     k = 1 if rec.gear % 2 else 2
     held = gears_15dof(rec)
     if backlash is None:
-        parts = add_plant(m, tr, source.flange, couple=_spring_sync(held, tr.synchronisers), clutch_forces={k: 1.0, 3 - k: 0.0})
+        parts = add_plant(m, tr, source.flange, couple=_spring_sync(held, tr.synchronisers),
+                          clutch_forces={k: 1.0, 3 - k: 0.0})
     else:
         parts = add_plant(m, tr, source.flange, clutch_forces={k: 1.0, 3 - k: 0.0},
                           backlash=_contacts_15dof(backlash, scenario, rec, tr, drag, meshes))
