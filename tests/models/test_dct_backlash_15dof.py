@@ -162,8 +162,9 @@ def test_zero_backlash_with_rigid_meshes_is_the_plain_model():
     assert zero.params["sync1.b"] == 0.0 and zero.params["sync2.b"] == 0.0
     grid = np.linspace(0.0, T_END, 1601)
     for n in NAMES:
+        # the same equations (ElastoBacklash with b = 0 is the SpringDamper), the same steps: 1e-14 measured
         a, b = on_grid(plain, n, grid), on_grid(zero, n, grid)
-        assert np.max(np.abs(a - b)) <= 2e-5 * np.max(np.abs(a)), n
+        assert np.max(np.abs(a - b)) <= 1e-9 * np.max(np.abs(a)), n
     for e in ("sync1", "sync2"):
         assert not bl.contact_events(zero, e).losses
 
