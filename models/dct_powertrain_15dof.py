@@ -252,7 +252,8 @@ def add_plant(m: ac.Model, tr: Transmission, source_flange, *, couple=None, clut
         `BacklashGear` (ideal gear, then an ElastoBacklash of stiffness c [N m/rad], damping d [N m s/rad] and
         backlash b [rad] at the gear's angle) instead of the rigid IdealGear, so gear g gets its own DOF; the
         rigid plant has no mesh compliance, so with b = 0 this adds c in series (None keeps the rigid mesh).
-        None (default): no backlash, the plant as before.
+        "dog": None leaves the synchroniser to `couple` (mesh backlash only). None (default): no backlash, the
+        plant as before.
 
     Returns
     -------
@@ -299,7 +300,7 @@ def add_plant(m: ac.Model, tr: Transmission, source_flange, *, couple=None, clut
             m.connect(mesh.flange_b, gear.flange_a)
             gears[g] = gear
         sync_hub = add(Inertia(f"sync_hub{k}", J=sy.J_hub))
-        if bl is None:
+        if bl is None or bl["dog"] is None:
             couple(m, k, gears, sync_hub)
         else:
             dog = add(ElastoBacklash(f"sync{k}", c=sy.c, d=sy.d, **bl["dog"]))
@@ -346,7 +347,10 @@ def _check_backlash(backlash, couple):
             continue
         if not isinstance(bl, dict) or "gear" not in bl or "dog" not in bl:
             problems.append(f"path {k}: {bl!r} is not a dict with keys 'gear', 'dog' (and optionally 'mesh')")
-        elif bl["gear"] not in ((1, 3, 5) if k == 1 else (2, 4, 6)):
+            continue
+        if bl["dog"] is None and couple is None:
+            problems.append(f"path {k}: 'dog' is None (the synchroniser of couple) but no couple is given")
+        if bl["gear"] not in ((1, 3, 5) if k == 1 else (2, 4, 6)):
             problems.append(f"path {k}: gear {bl['gear']!r} is not on this path")
     if couple is None:
         problems += [f"path {k}: no couple and no backlash entry" for k in (1, 2) if k not in backlash]
