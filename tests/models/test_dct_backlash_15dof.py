@@ -138,6 +138,21 @@ def test_add_plant_default_is_unchanged_and_the_option_replaces_the_contacts():
     dog = model_of("tip_in", 1.0, drag=False, meshes=False)
     assert all(type(dog.components[f"mesh{x}"]) is IdealGear for x in range(1, 7))
     assert isinstance(dog.components["sync1"], ElastoBacklash)
+    # "dog": None: mesh backlash only, the synchroniser from couple (here the free-vibration model's spring)
+    mm = ac.Model("mesh_only")
+    calls = []
+
+    def couple(m, k, gears, sync_hub):
+        calls.append(k)
+        s = m.add(SpringDamper(f"sync{k}", c=1.0, d=0.0))
+        m.connect(gears[4].flange_b, s.flange_a)
+        m.connect(s.flange_b, sync_hub.flange_a)
+    src = mm.add(Inertia("src", J=1.0))
+    d15.add_plant(mm, TR, src.flange_a, couple=couple, clutch_forces={1: 0.0, 2: 1.0},
+                  backlash={1: {"gear": 3, "dog": {"b": 0.01}}, 2: {"gear": 4, "dog": None,
+                                                                   "mesh": {"c": 1e6, "d": 1.0, "b": 0.002}}})
+    assert calls == [2] and isinstance(mm.components["mesh4"], BacklashGear)
+    assert isinstance(mm.components["sync1"], ElastoBacklash) and type(mm.components["mesh3"]) is IdealGear
 
 
 # -- the quasi-static start --------------------------------------------------------------------------------------------
@@ -307,3 +322,5 @@ def test_typed_errors():
         d15.add_plant(m, TR, None, backlash={2: {"gear": 3, "dog": {}}}, clutch_forces={1: 1.0, 2: 0.0})
     with pytest.raises(ModelError, match="couple"):
         d15.add_plant(ac.Model("y"), TR, None, backlash={2: {"gear": 2, "dog": {}}})
+    with pytest.raises(ModelError, match="couple"):
+        d15.add_plant(ac.Model("z"), TR, None, backlash={1: {"gear": 3, "dog": {}}, 2: {"gear": 2, "dog": None}})
