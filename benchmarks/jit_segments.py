@@ -11,6 +11,7 @@ factor on the compiled path. Then, per model, the cost of one evaluation of [x' 
     python benchmarks/jit_segments.py [--repeat 2] [--eval] [--only dct_shift msl.coupled_clutches]
     python benchmarks/jit_segments.py --first-call      # the kernels' one-time compile, and loading them
     python benchmarks/jit_segments.py --bdf-size        # BDF on the B1 chain: Python vs kernel by size
+    python benchmarks/jit_segments.py --opt-levels [--only ...]   # LLVM level 0 vs the default policy
 """
 
 from __future__ import annotations
@@ -114,6 +115,48 @@ def evaluation_cost(name, mod):
     print(f"  {name:28s} one evaluation: " + ", ".join(figs), flush=True)
 
 
+def opt_levels(name, mod):
+    """Compile CPU time and one kernel evaluation of [x' | guards | relations] with every function at LLVM
+    level 0 (ACAUSAL_LLVM_OPT=0) and with the default policy (acausal.compiler.backends.llvm_opt_level)."""
+    import acausal as ac
+    from numba import njit
+    from acausal.simulate import _jit_kernels as K
+    from acausal.simulate.evaluator import RhsEvaluator, parameter_vector
+    from acausal.simulate.jit import JitSegments, applicability
+
+    @njit
+    def loop(n, W, fin, st, st_k, st_off, st_slots, buf, out, y):
+        for _ in range(n):
+            K.evaluate(0.1, y, W, fin, st, st_k, st_off, st_slots, buf, out)
+
+    figs = []
+    for label, level in (("level 0", "0"), ("default", None)):
+        if level is None:
+            os.environ.pop("ACAUSAL_LLVM_OPT", None)
+        else:
+            os.environ["ACAUSAL_LLVM_OPT"] = level
+        try:
+            c0 = time.process_time()
+            cm = ac.compile_model(mod.model(), cache=False)
+            compile_cpu = time.process_time() - c0
+        finally:
+            os.environ.pop("ACAUSAL_LLVM_OPT", None)
+        if applicability(cm) is not None:
+            return
+        num = cm.numeric
+        d0 = np.concatenate([np.array(cm.runtime.discrete_start, dtype=float), np.zeros(num.n_relations)])
+        ev = RhsEvaluator(cm, parameter_vector(cm, None), {}, d0)
+        j = JitSegments(cm, ev)
+        y = np.asarray(cm.runtime.state_nominal, dtype=float).copy()
+        args = (ev.W, j.fin, j.st, j.st_k, j.st_off, j.st_slots, np.zeros(j.fin[3]), np.zeros(j.fin[2]), y)
+        loop(10, *args)
+        n = 20000
+        t0 = time.perf_counter()
+        loop(n, *args)
+        figs.append(f"{label}: compile {compile_cpu:6.2f} s CPU, evaluation {(time.perf_counter() - t0) / n * 1e6:6.2f} us")
+    print(f"  {name:28s} " + "; ".join(figs), flush=True)
+
+
 FIRST = """
 import time
 t0 = time.perf_counter()
@@ -185,6 +228,8 @@ def main(argv=None):
     ap.add_argument("--first-call", action="store_true",
                     help="only the first simulation of a fresh process, with an empty and a warm numba cache")
     ap.add_argument("--bdf-size", action="store_true", help="only BDF on the B1 chain by size, Python vs kernel")
+    ap.add_argument("--opt-levels", action="store_true",
+                    help="only compile time and evaluation cost at LLVM level 0 and with the default policy")
     args = ap.parse_args(argv)
     from acausal.simulate.jit import numba_available
     if not numba_available():
@@ -196,9 +241,14 @@ def main(argv=None):
     if args.bdf_size:
         bdf_size()
         return 0
+    mods = [(n, m) for n, m in bundled() if not args.only or n in args.only]
+    if args.opt_levels:
+        print("LLVM optimisation level: every function at level 0, then the default policy")
+        for name, mod in mods:
+            opt_levels(name, mod)
+        return 0
     print("model                    method steps Python / compiled, events, largest differences, warm wall "
           "Python / compiled")
-    mods = [(n, m) for n, m in bundled() if not args.only or n in args.only]
     for name, mod in mods:
         compare(name, mod, args.repeat)
     if args.eval:

@@ -50,6 +50,21 @@ class NumpyFunction:
         return {"source": self.source, "_f": None}
 
 
+def llvm_opt_level(n_outputs: int, n_ops: int) -> int:
+    """LLVM optimisation level of a compiled function: `ACAUSAL_LLVM_OPT` (0-3) if set; else 2 for small
+    functions and for those of up to 300 outputs (a powertrain's right-hand side with its guards, a torn
+    loop's matrix: their operation count before common-subexpression elimination can be large, their compile
+    at level 2 still takes a fraction of a second, and they evaluate 1.5-4x faster than at level 0), and 0
+    for large ones (the chain of B1 at N = 1000: 2000 outputs take 0.5 s at level 0 and 9.5 s at level 2).
+    Measured by `python benchmarks/jit_segments.py --opt-levels`."""
+    forced = os.environ.get("ACAUSAL_LLVM_OPT")
+    if forced in ("0", "1", "2", "3"):
+        return int(forced)
+    if n_ops < 8000 or (n_outputs <= 300 and n_ops < 400_000):
+        return 2
+    return 0
+
+
 def _lambdify(args, exprs, *, cse=True, opt=None):
     exprs = list(exprs) or [se.Integer(0)]
     if BACKEND == "numpy":
@@ -57,7 +72,7 @@ def _lambdify(args, exprs, *, cse=True, opt=None):
     n_ops = sum(se.count_ops(e) for e in exprs) if len(exprs) < 20000 else 10 ** 6
     if BACKEND == "llvm":
         if opt is None:
-            opt = 2 if n_ops < 8000 else 0    # LLVM optimisation costs superlinear compile time
+            opt = llvm_opt_level(len(exprs), n_ops)
         try:
             return se.Lambdify(list(args), exprs, backend="llvm", cse=cse, opt_level=opt)
         except (RuntimeError, TypeError, NotImplementedError):
