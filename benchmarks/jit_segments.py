@@ -12,6 +12,7 @@ factor on the compiled path. Then, per model, the cost of one evaluation of [x' 
     python benchmarks/jit_segments.py --first-call      # the kernels' one-time compile, and loading them
     python benchmarks/jit_segments.py --bdf-size        # BDF on the B1 chain: Python vs kernel by size
     python benchmarks/jit_segments.py --opt-levels [--only ...]   # LLVM level 0 vs the default policy
+    python benchmarks/jit_segments.py --versus Radau --only clutch_hydraulics   # RUN method vs another
 """
 
 from __future__ import annotations
@@ -113,6 +114,35 @@ def evaluation_cost(name, mod):
         loop(n, *args)
         figs.append(f"{label} {(time.perf_counter() - t0) / n * 1e6:6.2f} us ({len(num.hoisted_names)} terms)")
     print(f"  {name:28s} one evaluation: " + ", ".join(figs), flush=True)
+
+
+def versus(name, mod, other, repeat):
+    """The model's RUN settings on its RUN method and on `other`: warm wall time, steps, events and the largest
+    difference of the final states (relative to the larger of nominal value and magnitude)."""
+    import acausal as ac
+    from acausal.cli import simulate_kwargs
+    opts = simulate_kwargs(mod)
+    t_end = opts.pop("t_end")
+    cm = ac.compile_model(mod.model())
+    out = []
+    for method in (opts.get("method", "RK45"), other):
+        kw = dict(opts, method=method)
+        ac.simulate(cm, t_end, **kw)
+        best, res = np.inf, None
+        for _ in range(repeat):
+            t0 = time.perf_counter()
+            res = ac.simulate(cm, t_end, **kw)
+            best = min(best, time.perf_counter() - t0)
+        out.append((method, res, best))
+    (ma, a, wa), (mb, b, wb) = out
+    names = cm.numeric.state_names
+    fa = np.array([a[n][-1] for n in names])
+    fb = np.array([b[n][-1] for n in names])
+    scale = np.maximum(np.abs(fa), np.asarray(cm.runtime.state_nominal, dtype=float))
+    span = t_end - opts.get("t_start", 0.0)
+    print(f"{name:24s} {ma} {wa:.4f} s (rtf {span / wa:.3g}x, {a.stats['nsteps']} steps, {len(a.events)} events) vs "
+          f"{mb} {wb:.4f} s (rtf {span / wb:.3g}x, {b.stats['nsteps']} steps, {len(b.events)} events): "
+          f"d(x end) {np.max(np.abs(fa - fb) / scale):.1e}", flush=True)
 
 
 def opt_levels(name, mod):
@@ -228,6 +258,7 @@ def main(argv=None):
     ap.add_argument("--first-call", action="store_true",
                     help="only the first simulation of a fresh process, with an empty and a warm numba cache")
     ap.add_argument("--bdf-size", action="store_true", help="only BDF on the B1 chain by size, Python vs kernel")
+    ap.add_argument("--versus", metavar="METHOD", help="only the RUN method against METHOD on the --only models")
     ap.add_argument("--opt-levels", action="store_true",
                     help="only compile time and evaluation cost at LLVM level 0 and with the default policy")
     args = ap.parse_args(argv)
@@ -242,6 +273,10 @@ def main(argv=None):
         bdf_size()
         return 0
     mods = [(n, m) for n, m in bundled() if not args.only or n in args.only]
+    if args.versus:
+        for name, mod in mods:
+            versus(name, mod, args.versus, args.repeat)
+        return 0
     if args.opt_levels:
         print("LLVM optimisation level: every function at level 0, then the default policy")
         for name, mod in mods:

@@ -25,7 +25,7 @@ from acausal.library.magnetic import (STEEL_9SMnPb28, AxialAirGap, ElectroMagnet
 from acausal.library.translational import ElastoGap, Fixed, Mass
 
 #: MSL experiment: stop time 0.05 s; the reference was made with tolerance 1e-8 and output interval 1e-5 s.
-RUN = dict(t_end=0.05, method="Radau", rtol=1e-8, atol=1e-12, max_step=2e-5,
+RUN = dict(t_end=0.05, method="BDF", rtol=1e-8, atol=1e-12, max_step=2e-5,
            x0={"simpleSolenoid.armature.mass.s": 5e-3, "simpleSolenoid.armature.mass.v": 0.0,
                "simpleSolenoid.coil.Phi": 0.0},
            plot=[["simpleSolenoid.armature.mass.s"], ["simpleSolenoid.coil.Phi"], ["simpleSolenoid.coil.i"],

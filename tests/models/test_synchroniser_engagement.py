@@ -131,8 +131,9 @@ def test_actuation_model_with_the_real_synchroniser_load():
     seq = [e.to_mode for e in res.events if e.component == "sync"]
     assert seq == ["synchronising", "unblocking", "second_free_fly", "indexing", "meshing", "engaged",
                    "disengaging", "neutral"]
-    # the model's own RUN (Radau): a solenoid-delay guard lands exactly on a step end, which used to break
-    # scipy's root bracket (one guard value per instant now); the same phase sequence at the same instants
+    # Radau (the model's RUN method until BDF was compiled): a solenoid-delay guard lands exactly on a step
+    # end, which used to break scipy's root bracket (one guard value per instant now); the same phase
+    # sequence at the same instants
     rad = ac.simulate(cma, 0.45, method="Radau", rtol=1e-6, max_step=1e-3)
     assert [e.to_mode for e in rad.events if e.component == "sync"] == seq
     t_bdf = [e.t for e in res.events if e.component == "sync"]
