@@ -38,7 +38,7 @@ from dataclasses import dataclass
 
 import sympy
 
-from acausal import Abs, Component, Eq, Parameter, Variable, acos, der, pi, sin, sqrt
+from acausal import Abs, Component, Eq, Input, Parameter, Variable, acos, der, pi, sin, sqrt
 from acausal.errors import ModelError, ParameterError
 from acausal.lang.functions import record_problems
 from acausal.library.rotational import Flange, PartialCompliantWithRelativeStates, PartialWithSupport
@@ -447,6 +447,64 @@ class GearMeshFriction(PartialDrag, PartialDragToSupport):
         return mu_m * P.H_V * P.T_load * w / ws
 
 
+class GearMeshFrictionTransmitted(GearMeshFriction):
+    """`GearMeshFriction` whose load is the torque the mesh transmits during the run, an input signal.
+
+    T_load = sqrt((k_in * T_in)**2 + T_idle**2), tau = GearMeshFriction's law at T_load.
+
+    T_in is a torque signal of any sign (connect it from an element whose torque is a function of the states,
+    e.g. the spring behind the gear, to keep the friction out of an algebraic loop: the friction torque acts on
+    the flange whose acceleration would otherwise set its own load); k_in scales it to the torque of the gear on
+    `flange` (1/ratio for a torque measured on the wheel side of the mesh). T_idle > 0 is the load floor of an
+    unloaded mesh (the drag behind it, the record's idle torque): a smooth max(|k_in T_in|, T_idle), which
+    differs from |k_in T_in| by the relative 0.5 (T_idle / (k_in T_in))**2 (2e-4 at 50 N m over 1 N m) and keeps
+    the law (tau ~ T_load**1.2) smooth through a load reversal. With k_in = 0 the element is
+    `GearMeshFriction` at the constant load T_idle (both are run-time parameters). `torque` and `damping` take
+    the load as the keyword T_load.
+    """
+
+    T_load = Variable(unit="N*m", doc="Load of the friction law: sqrt((k_in*T_in)**2 + T_idle**2)")
+    T_in = Input(unit="N*m", doc="Torque transmitted through the mesh, any sign (scaled by k_in)")
+    k_in = Parameter(unit="1", doc="Factor from T_in to the torque of the gear on flange (e.g. 1/ratio)",
+                     default=1.0)
+    T_idle = Parameter(unit="N*m", doc="Load floor: torque through the mesh when T_in = 0 (PLACEHOLDER 1 N m)",
+                       default=1.0, min=0.0, min_exclusive=True)
+
+    def equations(self):
+        return [*super().equations(), Eq(self.T_load, sqrt((self.k_in * self.T_in) ** 2 + self.T_idle ** 2))]
+
+    def _functions(self):
+        cls = type(self)
+        if "_law_functions" not in cls.__dict__:
+            names = [*self.declarations(Parameter), "T_load"]
+            syms = {k: sympy.Symbol(k, positive=True) for k in names}
+            w = sympy.Symbol("w", real=True)
+            P = type("P", (), syms)
+            expr = self.law(w, P, self._oil(P))
+            args = (w, *syms.values())
+            cls._law_functions = (names, sympy.lambdify(args, expr, "math"),
+                                  sympy.lambdify(args, sympy.diff(expr, w), "math"))
+        return cls._law_functions
+
+    def _evaluate(self, which: int, w_rel, T_oil, params):
+        if "T_load" not in params:
+            raise ModelError(f"GearMeshFrictionTransmitted '{self.name}': the load is a run-time variable, "
+                             "torque()/damping() need it", hint="pass T_load=... [N*m], e.g. e.torque(100.0, T_load=50.0)")
+        return super()._evaluate(which, w_rel, T_oil, params)
+
+    def torque_expression(self, w, T_oil: float | None = None, **params):
+        if "T_load" not in params:
+            raise ModelError(f"GearMeshFrictionTransmitted '{self.name}': torque_expression needs T_load=...",
+                             hint="the load is a run-time variable of this element")
+        over = dict(params)
+        T_load = sympy.Float(float(over.pop("T_load")))
+        if T_oil is not None:
+            over["T_oil"] = T_oil
+        P = _Values(self, over)
+        P.__dict__["T_load"] = T_load
+        return self.law(w, P, self._oil(P))
+
+
 class GearChurning(PartialDrag, PartialDragToSupport):
     """Churning loss of a gear dipping into the oil sump (Changenet & Velex).
 
@@ -710,5 +768,5 @@ def damping_by_state(elements, states: dict, *, T_oil: float | None = None, para
 
 __all__ = ["Oil", "DEFAULT_OIL", "DEFAULT_T_OIL", "walther_constants", "walther_nu", "PartialDragLaw",
            "PartialDrag", "PartialDragToSupport", "PartialDragBetweenFlanges", "RoadLoad", "BearingDrag",
-           "GearMeshFriction", "GearChurning", "WetClutchDrag", "ConcentricShaftDrag", "ohlendorf_loss_factor",
+           "GearMeshFriction", "GearMeshFrictionTransmitted", "GearChurning", "WetClutchDrag", "ConcentricShaftDrag", "ohlendorf_loss_factor",
            "G_STANDARD", "drag_elements", "damping_table", "damping_by_state"]

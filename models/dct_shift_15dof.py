@@ -71,7 +71,7 @@ from pathlib import Path
 import numpy as np
 
 import acausal as ac
-from acausal import Abs, Component, Eq, Parameter, RotationalFlange, Variable, cos, der, sin
+from acausal import Abs, Component, Eq, Output, Parameter, RotationalFlange, Variable, cos, der, sin
 from acausal.errors import ModelError, ParameterError
 from acausal.lang.modes import Mode
 from acausal.library.blocks import Gain, Ramp
@@ -92,9 +92,24 @@ SHIFTS = dsc.SHIFTS
 DRAG_OPTIONS = (True, False, "constant")
 """`model(drag=...)`: True (the drag record's nonlinear elements, default), False (none), 'constant' (the constant
 placeholder torque `Shift15Settings.idle_drag` on the idle input shaft)."""
+MESH_LOADS = ("static", "transmitted")
+"""`model(mesh_loads=...)` with drag=True: 'transmitted' (the default: the shift's gear meshes and both final
+drives loaded by the torque their path's synchroniser teeth transmit, `transmitted_meshes`) or 'static' (the
+pre-shift state's constant loads, the former behaviour)."""
 
 
-class EngagedSynchroniser(Synchroniser):
+class TransmittingSynchroniser(Synchroniser):
+    """A `Synchroniser` with its dog-teeth torque as an output signal: `tau_transmitted` = tau_teeth, the torque
+    the meshed teeth pass from the gear to the hub (drive positive; 0 outside the meshed phases). A function of
+    the states (teeth deflection, slip), so the mesh friction loaded by it forms no algebraic loop."""
+
+    tau_transmitted = Output(unit="N*m", doc="Torque of the meshed dog teeth, gear to hub (= tau_teeth)")
+
+    def equations(self):
+        return [*super().equations(), Eq(self.tau_transmitted, self.tau_teeth)]
+
+
+class EngagedSynchroniser(TransmittingSynchroniser):
     """A `Synchroniser` that starts in phase `engaged` (sleeve on its end stop, dog teeth in mesh): the gear
     already engaged before the scenario. Start it with sleeve travel s = s_end, v = 0 and the teeth deflection
     phi_rel = transmitted torque / c_teeth (phi_lock starts at 0)."""
@@ -134,6 +149,39 @@ class RoadLoad(Component):
         return [*super().equations(), Eq(self.w, der(self.flange.phi)), Eq(self.v, self.tyre_radius * self.w),
                 Eq(self.F_road, roll + aero + climb), Eq(self.flange.tau, self.tyre_radius * self.F_road),
                 Eq(self.loss_power, (roll + aero) * self.v), Eq(self.potential_power, climb * self.v)]
+
+
+def _check_mesh_loads(mesh_loads, drag):
+    """The effective mesh-load option: None -> 'transmitted' with drag=True, None without drag elements."""
+    if mesh_loads is None:
+        return "transmitted" if drag is True else None
+    if mesh_loads not in MESH_LOADS:
+        raise ModelError(f"dct_shift_15dof: mesh_loads = {mesh_loads!r} is not one of {', '.join(MESH_LOADS)}",
+                         hint="'static' (the pre-shift state's constant mesh loads) or 'transmitted' (the loads "
+                              "follow the torque each path transmits through the hand-over)")
+    if drag is not True:
+        raise ModelError(f"dct_shift_15dof: mesh_loads = {mesh_loads!r} needs drag=True (drag = {drag!r})",
+                         hint="the mesh loads belong to the drag record's mesh-friction elements; leave "
+                              "mesh_loads out with drag=False or 'constant'")
+    return mesh_loads
+
+
+def transmitted_meshes(shift: str = "3-4", tr: Transmission = TRANSMISSION) -> dict:
+    """The meshes whose load follows the transmitted torque with mesh_loads='transmitted': mesh name ->
+    (synchroniser k, k_in). The gear meshes of the shift's two gears a and b (k_in = 1/ratio: the teeth torque
+    at the gear reflected to the input-shaft pinion the friction acts on) and both final drives (k_in = 1: the
+    teeth torque reaches the final-drive pinion through the synchroniser hub and the output shaft). The idler
+    meshes of the other gears keep their idle torque. Neglected in the load: the gear's, synchroniser hub's and
+    output pinion's inertia torques and the drag on them (the needle bearing, the output bearings), under 1 N m
+    (the tests compare the final-drive load with the output-shaft torque)."""
+    a, b = dsc._shift_pair(shift)
+    gb = tr.gearbox
+    out = {}
+    for g in (a, b):
+        out[f"mesh{g}"] = (dsc._clutch_of(g), 1.0 / gb.ratio(g))
+    for k in (1, 2):
+        out[f"final_drive{k}"] = (k, 1.0)
+    return out
 
 
 def _check_drag(drag, T_oil):
@@ -202,7 +250,7 @@ def model(*, scenario: str = "combined", shift: str = "3-4", sync_actuation: str
           s15: Shift15Settings = SHIFT15, throttle: float = 0.5, harmonics: bool = False,
           tr: Transmission = TRANSMISSION, geometry: SynchroniserGeometry = GEOMETRY,
           engagement: EngagementParams = ENGAGEMENT, drag: bool | str = True, T_oil: float | None = None,
-          name: str | None = None) -> ac.Model:
+          mesh_loads: str | None = None, name: str | None = None) -> ac.Model:
     """The 15-DOF powertrain through a scenario (see the module docstring).
 
     Parameters
@@ -231,9 +279,16 @@ def model(*, scenario: str = "combined", shift: str = "3-4", sync_actuation: str
     T_oil : float, optional
         Oil temperature [K]: the default of the elements' run-time parameter T_oil (default: the record's,
         80 degC; drag=True only).
+    mesh_loads : str, optional
+        'transmitted' (the default with drag=True): the meshes of `transmitted_meshes` are
+        `GearMeshFrictionTransmitted` elements loaded by their path's synchroniser teeth torque
+        (`TransmittingSynchroniser.tau_transmitted`), so the mesh loss follows the hand-over; 'static': every
+        mesh-friction load is the pre-shift state's constant (`state_operating_point`, the record's engine
+        torque: the former behaviour). drag=True only.
     """
     a, b = _check(scenario, shift, sync_actuation, throttle)
     _check_drag(drag, T_oil)
+    mesh_loads = _check_mesh_loads(mesh_loads, drag)
     if controller not in ("torque", "open_loop"):
         raise ModelError(f"dct_shift_15dof: controller {controller!r} is not 'torque' or 'open_loop'",
                          hint="the chapter 9 controllers of dct_shift_control")
@@ -253,7 +308,7 @@ def model(*, scenario: str = "combined", shift: str = "3-4", sync_actuation: str
         if k == k_on and preselect:
             if sync_actuation != "hydraulic":
                 kw["m_sleeve"] = geo.m_sleeve + engagement.m_fork
-            sync = m.add(Synchroniser(f"sync{k}", **kw))
+            sync = m.add(TransmittingSynchroniser(f"sync{k}", **kw))
         else:
             sync = m.add(EngagedSynchroniser(f"sync{k}", **kw))
             hold = m.add(Force(f"hold{k}", f=s15.hold_force))
@@ -273,7 +328,10 @@ def model(*, scenario: str = "combined", shift: str = "3-4", sync_actuation: str
         m.connect(parts[f"pinions{k_on}"].flange_b, idle.flange)
     elif drag is True:
         from acausal.models.powertrain_drag import add_drag
-        add_drag(m, pre_shift_state(shift), T_oil=T_oil, linearised=False, tr=tr)
+        signals = None
+        if mesh_loads == "transmitted":
+            signals = {n: (syncs[k].tau_transmitted, k_in) for n, (k, k_in) in transmitted_meshes(shift, tr).items()}
+        add_drag(m, pre_shift_state(shift), T_oil=T_oil, linearised=False, tr=tr, load_signals=signals)
     if preselect:
         _add_sync_actuation(m, syncs[k_on], sync_actuation, s15, engagement, geo)
     if scenario != "preselect":
@@ -317,7 +375,7 @@ def operating_point(shift: str = "3-4", tr: Transmission = TRANSMISSION, *, thro
 def initial_state(scenario: str = "combined", shift: str = "3-4", tr: Transmission = TRANSMISSION, *,
                   throttle: float = 0.5, s15: Shift15Settings = SHIFT15, geometry: SynchroniserGeometry = GEOMETRY,
                   engagement: EngagementParams = ENGAGEMENT, drag: bool | str = True,
-                  T_oil: float | None = None) -> dict:
+                  T_oil: float | None = None, mesh_loads: str | None = None) -> dict:
     """x0 for simulate(): the powertrain accelerating quasi-statically in the old gear a (clutch a stuck):
     every body at its speed, every spring and engaged synchroniser deflected by the torque it carries at the
     common acceleration (walked from the engine to the road); the on-coming path engaged in gear b ("shift")
@@ -326,7 +384,29 @@ def initial_state(scenario: str = "combined", shift: str = "3-4", tr: Transmissi
 
     The drag (`drag_torques`, the elements' laws at these speeds): the part on the idle path decelerates it;
     the rest loads the accelerating powertrain, taken as a torque at the carrier (its place inside the gearbox
-    changes only the gearbox's own spring deflections, by the drag torque over their stiffness)."""
+    changes only the gearbox's own spring deflections, by the drag torque over their stiffness). With
+    mesh_loads='transmitted' the meshes of `transmitted_meshes` are loaded at the start by the synchroniser
+    teeth torque of the start itself (found by fixed-point iteration: the drag changes that torque by a few
+    tenths of a N m, the iteration converges to 1e-9 N m in a few steps)."""
+    mesh_loads = _check_mesh_loads(mesh_loads, drag)
+    if mesh_loads != "transmitted":
+        return _initial_state(scenario, shift, tr, throttle, s15, geometry, drag, T_oil, None)[0]
+    from acausal.models.params.drag import PLACEHOLDER_DRAG as rec
+    idle = {s.name: s.T_idle for s in rec.meshes}
+    meshes = transmitted_meshes(shift, tr)
+    loads, T_sync = None, None
+    for _ in range(20):
+        x0, T_new = _initial_state(scenario, shift, tr, throttle, s15, geometry, drag, T_oil, loads)
+        if T_sync is not None and max(abs(T_new[k] - T_sync[k]) for k in (1, 2)) < 1e-9:
+            break
+        T_sync = T_new
+        loads = {n: math.hypot(k_in * T_sync[k], idle[n]) for n, (k, k_in) in meshes.items()}
+    return x0
+
+
+def _initial_state(scenario, shift, tr, throttle, s15, geometry, drag, T_oil, loads):
+    """(x0, teeth torque of each synchroniser [N m]) of `initial_state`; `loads`: mesh name -> T_load of the
+    meshes whose load is not the pre-shift state's (None: all static)."""
     a, b = dsc._shift_pair(shift)
     gb, c, v, e, f, sy = tr.gearbox, tr.clutches, tr.vehicle, tr.engine, tr.dmf, tr.synchronisers
     k_off, k_on = dsc._clutch_of(a), dsc._clutch_of(b)
@@ -343,7 +423,7 @@ def initial_state(scenario: str = "combined", shift: str = "3-4", tr: Transmissi
     if drag == "constant":
         T_d = s15.idle_drag
     elif drag is True:
-        T_d, T_drag_wheel = drag_torques(scenario, shift, w_e, tr, T_oil=T_oil)
+        T_d, T_drag_wheel = drag_torques(scenario, shift, w_e, tr, T_oil=T_oil, loads=loads)
     # reflected inertia (wheel coordinate) of everything moving with the wheels
     J_up = e.J + f.J_primary + f.J_secondary + c.J_drum + c.J_hub + J_in[k_off]
     J_eq = J_up * i_a ** 2 + sum(gb.J_gear * (i_a / gb.ratio(g)) ** 2 for g in gears[k_off])
@@ -407,7 +487,7 @@ def initial_state(scenario: str = "combined", shift: str = "3-4", tr: Transmissi
                        f"sync{k}.w_rel": 0.0})
     if scenario != "preselect":
         x0.update(dsc.controller_initial_state(shift, tr))
-    return x0
+    return x0, T_sync
 
 
 def _x0_speeds(scenario: str, shift: str, w_e: float, tr: Transmission = TRANSMISSION) -> dict:
@@ -427,17 +507,19 @@ def _x0_speeds(scenario: str, shift: str, w_e: float, tr: Transmission = TRANSMI
 
 
 def drag_torques(scenario: str, shift: str, w_e: float, tr: Transmission = TRANSMISSION, *,
-                 T_oil: float | None = None) -> tuple[float, float]:
+                 T_oil: float | None = None, loads: dict | None = None) -> tuple[float, float]:
     """(T_idle, T_wheel) [N m] of the drag elements of `model(drag=True)` at the start speeds (`_x0_speeds`,
     engine speed w_e): the decelerating torque on the idle path reflected to its pinions (power-equivalent,
     0 for "shift": no idle path) and the rest of the drag power as a torque at the wheel speed. Each element's
-    torque from its own law (acausal.library.drag, `torque(w_rel)`) with the pre-shift state's mesh loads."""
+    torque from its own law (acausal.library.drag, `torque(w_rel)`) with the pre-shift state's mesh loads, or
+    for the meshes in `loads` (mesh name -> T_load [N m]) those loads."""
     from acausal.models.params.drag import PLACEHOLDER_DRAG as rec
     from acausal.models.params.drag import state_operating_point
     a, b = dsc._shift_pair(shift)
     k_on = dsc._clutch_of(b)
     sp = _x0_speeds(scenario, shift, w_e, tr)
-    _, loads = state_operating_point(pre_shift_state(shift), p=tr)
+    _, static = state_operating_point(pre_shift_state(shift), p=tr)
+    loads = {**static, **{n: {"T_load": float(v)} for n, v in (loads or {}).items()}}
     T = rec.T_oil if T_oil is None else float(T_oil)
     idle = set() if scenario == "shift" else {f"hub{k_on}", "input_odd" if k_on == 1 else "input_even",
                                               *(f"gear{g}" for g in range(1, 7) if g % 2 == k_on % 2)}
@@ -473,25 +555,30 @@ def run_options() -> dict:
 def simulate(scenario: str = "combined", shift: str = "3-4", *, sync_actuation: str = "hydraulic",
              controller: str = "torque", settings: dsc.ShiftSettings = dsc.ShiftSettings(),
              s15: Shift15Settings = SHIFT15, throttle: float = 0.5, tr: Transmission = TRANSMISSION,
-             t_end: float | None = None, drag: bool | str = True, T_oil: float | None = None, **kw):
+             t_end: float | None = None, drag: bool | str = True, T_oil: float | None = None,
+             mesh_loads: str | None = None, **kw):
     """Compile and simulate one scenario from its quasi-static start; returns the result (its `stats` carry
-    `wall_time` and `real_time_factor` = simulated time / wall time of the integration). `drag`: see `model`;
-    `T_oil` [K]: the oil temperature of the drag elements, a run-time parameter (default: the record's)."""
+    `wall_time` and `real_time_factor` = simulated time / wall time of the integration). `drag`, `mesh_loads`:
+    see `model`; `T_oil` [K]: the oil temperature of the drag elements, a run-time parameter (default: the
+    record's)."""
     _check_drag(drag, T_oil)
+    mesh_loads = _check_mesh_loads(mesh_loads, drag)
     m = model(scenario=scenario, shift=shift, sync_actuation=sync_actuation, controller=controller,
-              settings=settings, s15=s15, throttle=throttle, tr=tr, drag=drag)
+              settings=settings, s15=s15, throttle=throttle, tr=tr, drag=drag, mesh_loads=mesh_loads)
     cm = ac.compile_model(m)
     opts = run_options()
     opts.update(kw)
     if drag is True and T_oil is not None:
         opts["params"] = {**drag_params(shift, T_oil), **opts.get("params", {})}
     t_end = t_end_of(scenario, settings, s15) if t_end is None else t_end
-    x0 = initial_state(scenario, shift, tr, throttle=throttle, s15=s15, drag=drag, T_oil=T_oil)
+    x0 = initial_state(scenario, shift, tr, throttle=throttle, s15=s15, drag=drag, T_oil=T_oil,
+                       mesh_loads=mesh_loads)
     res = ac.simulate(cm, t_end, x0=x0, **opts)
     res.stats["real_time_factor"] = t_end / res.stats["wall_time"]
     res.model = m
     res.scenario = dict(scenario=scenario, shift=shift, sync_actuation=sync_actuation, controller=controller,
-                        settings=settings, s15=s15, throttle=throttle, drag=drag, T_oil=T_oil)
+                        settings=settings, s15=s15, throttle=throttle, drag=drag, T_oil=T_oil,
+                        mesh_loads=mesh_loads)
     return res
 
 
@@ -650,18 +737,34 @@ def preselection_summary(res, shift: str = "3-4", s15: Shift15Settings = SHIFT15
 
 
 # -- one model, two analyses ---------------------------------------------------------------------------------------
-def linearisation_params(state: str, *, drag: bool | str = True) -> dict:
+def linearisation_params(state: str, *, drag: bool | str = True, mesh_loads: str | None = None) -> dict:
     """Parameters that make the transient model's drag, linearised, the drag of the free-vibration model
-    `dct_powertrain_15dof.model(state)`: every mesh at the load of `state` (`state_operating_point`; the
-    transient keeps the pre-shift state's loads) and the elements `state` locks (`locked_elements`: the needle
-    bearings of the held gears, which the free-vibration model leaves out) switched off (f0 = f1 = 0). The stuck
-    clutch's drag spans a rigid joint and changes nothing. {} without drag elements (drag not True)."""
+    `dct_powertrain_15dof.model(state)`: every mesh at the constant load of `state` (`state_operating_point`,
+    the record's engine torque) and the elements `state` locks (`locked_elements`: the needle bearings of the
+    held gears, which the free-vibration model leaves out) switched off (f0 = f1 = 0). The stuck clutch's drag
+    spans a rigid joint and changes nothing. A constant-load mesh ('static', and the idler meshes) gets
+    `T_load`; a mesh loaded by its synchroniser ('transmitted': the meshes of the state's two held gears and
+    both final drives) gets k_in = 0 and T_idle = that load, which makes it the constant-load element exactly
+    (T_load = sqrt(0 + T_idle**2)), so one compiled model serves the run and the free-vibration comparison.
+    {} without drag elements (drag not True)."""
     if drag is not True:
         return {}
+    from acausal.models.dct_powertrain_15dof import parse_state
     from acausal.models.params.drag import PLACEHOLDER_DRAG as rec
     from acausal.models.params.drag import BearingSpec, locked_elements, state_operating_point
+    mesh_loads = _check_mesh_loads(mesh_loads, drag)
     _, loads = state_operating_point(state)
-    out = {f"drag_{s.name}.T_load": loads.get(s.name, {}).get("T_load", s.T_idle) for s in rec.meshes}
+    st = parse_state(state)
+    followed = set()
+    if mesh_loads == "transmitted":
+        followed = {f"mesh{g}" for g in (st.sync1, st.sync2) if g is not None} | {"final_drive1", "final_drive2"}
+    out = {}
+    for s in rec.meshes:
+        load = loads.get(s.name, {}).get("T_load", s.T_idle)
+        if s.name in followed:
+            out.update({f"drag_{s.name}.k_in": 0.0, f"drag_{s.name}.T_idle": load})
+        else:
+            out[f"drag_{s.name}.T_load"] = load
     for name in sorted(locked_elements(state)):
         if isinstance(rec.specs()[name], BearingSpec):
             out.update({f"drag_{name}.f0": 0.0, f"drag_{name}.f1": 0.0})
@@ -691,7 +794,7 @@ def frequency_comparison(res, t_point: float, state: str, tr: Transmission = TRA
     cm = ac.compile_model(res.model)
     op = res.at(t_point)
     sc = getattr(res, "scenario", None) or {}
-    pl = linearisation_params(state, drag=sc.get("drag", True))
+    pl = linearisation_params(state, drag=sc.get("drag", True), mesh_loads=sc.get("mesh_loads"))
 
     def osc(lin):
         ev = np.linalg.eigvals(lin.A)
@@ -739,6 +842,64 @@ def comparison(res15, res4, shift: str = "3-4", settings: dsc.ShiftSettings = ds
     for c in q15.clutch_energy:
         rows[f"energy {c}"] = (q15.clutch_energy[c], q4.clutch_energy[c], "J")
     return dict(rows=rows, q15=q15, q4=q4)
+
+
+def mesh_friction_energy(res, m: ac.Model | None = None) -> float:
+    """Energy [J] the mesh friction took over the run: the loss integrals of the drag record's gear meshes and
+    final drives (`drag_mesh<g>`, `drag_final_drive<k>`)."""
+    from acausal.models.params.drag import PLACEHOLDER_DRAG as rec
+    m = res.model if m is None else m
+    return sum(_integral(res.t, res[f"drag_{s.name}.loss_power"]) for s in rec.meshes
+               if f"drag_{s.name}" in m.components)
+
+
+def mesh_load_comparison(res_t, res_s, shift: str = "3-4",
+                         settings: dsc.ShiftSettings = dsc.ShiftSettings()) -> dict:
+    """The shift metrics and the drag energy of two runs of one scenario, the first with the transmitted mesh
+    loads (mesh_loads='transmitted'), the second with the pre-shift state's static loads ('static'):
+    label -> (transmitted, static, unit); labels as `comparison`, plus 'drag energy (all elements)' and
+    'mesh friction energy' [J]. A 'preselect' run has only the energy rows."""
+    rows = {}
+    if (getattr(res_t, "scenario", None) or {}).get("scenario") != "preselect":
+        qt, qs = metrics(res_t, shift, settings=settings), metrics(res_s, shift, settings=settings)
+        Tt = _after(res_t, Signals(res_t)["output_torque"], settings.t_shift)
+        Ts = _after(res_s, Signals(res_s)["output_torque"], settings.t_shift)
+        rows = {"shift time": (qt.shift_time, qs.shift_time, "s"),
+                "peak output torque": (float(Tt.max()), float(Ts.max()), "N m"),
+                "minimum output torque": (float(Tt.min()), float(Ts.min()), "N m"),
+                "output torque before the shift (mean)": (qt.output_torque_pre, qs.output_torque_pre, "N m"),
+                "output torque after the shift (mean)": (qt.output_torque_post, qs.output_torque_post, "N m"),
+                "torque hole": (qt.torque_hole, qs.torque_hole, "N m"),
+                "overshoot": (qt.overshoot, qs.overshoot, "N m"),
+                "oscillation frequency after lock-up": (qt.shuffle_frequency_hz, qs.shuffle_frequency_hz, "Hz"),
+                "oscillation damping ratio (decay)": (qt.shuffle_damping_ratio, qs.shuffle_damping_ratio, "1"),
+                "oscillation amplitude": (qt.shuffle_amplitude, qs.shuffle_amplitude, "m/s^2"),
+                "peak jerk": (qt.peak_jerk, qs.peak_jerk, "m/s^3"),
+                "VDV (unweighted)": (qt.vdv, qs.vdv, "m/s^1.75")}
+        for c in qt.clutch_energy:
+            rows[f"energy {c}"] = (qt.clutch_energy[c], qs.clutch_energy[c], "J")
+    rows["drag energy (all elements)"] = (drag_energy(res_t), drag_energy(res_s), "J")
+    rows["mesh friction energy"] = (mesh_friction_energy(res_t), mesh_friction_energy(res_s), "J")
+    return rows
+
+
+def _mesh_load_section(res_t, res_s, shift, settings, eb_s) -> list:
+    """Markdown lines: the transmitted-load run against the static-load run (`mesh_load_comparison`)."""
+    rows = mesh_load_comparison(res_t, res_s, shift, settings)
+    lines = ["## Mesh loads: transmitted vs static", "",
+             "The same scenario twice: with the mesh-friction loads following the torque each path's synchroniser "
+             "teeth transmit (`mesh_loads='transmitted'`, this report's run: the engaged gears' meshes and both "
+             "final drives, floored at the idle torque) and with the pre-shift state's constant loads "
+             "(`'static'`: the record's 50 N m engine torque on the old gear's mesh and its final drive through "
+             "the whole run, every other mesh at its idle torque).", "",
+             "| quantity | unit | transmitted | static | difference |", "|---|---|---:|---:|---:|"]
+    for label, (x_t, x_s, unit) in rows.items():
+        den = max(abs(x_t), abs(x_s))
+        rel = f"{100 * (x_t - x_s) / den:+.2f} %" if den > 0 and np.isfinite(den) else "-"
+        lines.append(f"| {label} | {unit} | {x_t:.5g} | {x_s:.5g} | {rel} |")
+    lines += ["", f"Energy balance of the static-load run: residual {eb_s['residual']:.2g} J of "
+              f"{eb_s['engine_work']:.1f} J engine work.", ""]
+    return lines
 
 
 GOOD_ENOUGH = 0.10
@@ -798,10 +959,11 @@ def _fmt(x):
 def report(scenario: str = "combined", shift: str = "3-4", out: str | Path = "out", *,
            sync_actuation: str = "hydraulic", throttle: float = 0.5,
            settings: dsc.ShiftSettings = dsc.ShiftSettings(), s15: Shift15Settings = SHIFT15,
-           T_oil: float | None = None) -> Path:
+           T_oil: float | None = None, mesh_loads: str | None = None) -> Path:
     """Simulate a scenario and write `<out>/dct_shift_15dof_<scenario>_<from><to>.md` (+ .png): shift-quality
     metrics, the 4-DOF comparison (scenarios 'shift' and 'combined'), the pre-selection summary ('preselect',
-    'combined'), the energy balance and the real-time factor."""
+    'combined'), the run with the other mesh-load option against this one (`mesh_load_comparison`), the energy
+    balance and the real-time factor. `mesh_loads`: the option of the report's run (default 'transmitted')."""
     import matplotlib
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
@@ -810,9 +972,14 @@ def report(scenario: str = "combined", shift: str = "3-4", out: str | Path = "ou
     out.mkdir(parents=True, exist_ok=True)
     a, b = _check(scenario, shift, sync_actuation, throttle)
     k_off, k_on = dsc._clutch_of(a), dsc._clutch_of(b)
+    mesh_loads = _check_mesh_loads(mesh_loads, True)
+    other = "static" if mesh_loads == "transmitted" else "transmitted"
     res = simulate(scenario, shift, sync_actuation=sync_actuation, settings=settings, s15=s15, throttle=throttle,
-                   T_oil=T_oil)
+                   T_oil=T_oil, mesh_loads=mesh_loads)
+    res_o = simulate(scenario, shift, sync_actuation=sync_actuation, settings=settings, s15=s15,
+                     throttle=throttle, T_oil=T_oil, mesh_loads=other)
     eb = energy_balance(res)
+    eb_o = energy_balance(res_o)
     res4 = None
     if scenario != "preselect":
         res4 = dsc.simulate(shift, "torque", settings=settings, throttle=throttle, T_oil=T_oil)
@@ -849,7 +1016,8 @@ def report(scenario: str = "combined", shift: str = "3-4", out: str | Path = "ou
                  "The 4-DOF run is `dct_shift_control.simulate` (same controller, settings, throttle and start "
                  "speeds; no pre-selection: its next gear is engaged from the start). Drag on both sides: the "
                  "drag record's nonlinear elements (15-DOF: `powertrain_drag.add_drag(linearised=False)`, the "
-                 "meshes at the pre-shift state's loads; 4-DOF: dct_shift_control's default, "
+                 f"meshes at the {'transmitted' if mesh_loads == 'transmitted' else 'pre-shift state' + chr(39) + 's'}"
+                 " loads; 4-DOF: dct_shift_control's default, "
                  "`dct_powertrain_4dof.add_drag_elements`, every mesh at its idle load), oil at "
                  f"{_oil_degC(res)} degC.", "",
                  "| quantity | unit | 15-DOF | 4-DOF |", "|---|---|---:|---:|"]
@@ -885,12 +1053,16 @@ def report(scenario: str = "combined", shift: str = "3-4", out: str | Path = "ou
                 text.append(f"| {f0:.4g} | {f1:.4g} | {100 * (f1 - f0) / f0:+.3f} % | {f2:.4g} | "
                             f"{100 * (f2 - f0) / f0:+.1e} % |")
             text.append("")
+    res_t, res_s = (res, res_o) if mesh_loads == "transmitted" else (res_o, res)
+    text += _mesh_load_section(res_t, res_s, shift, settings, energy_balance(res_s))
     text += ["## Checks", "", "Energy balance: work = stored-energy change + dissipated (+ potential); "
              "dissipated includes the drag (the drag elements' `loss_power`).", "",
              "| run | engine work [J] | actuator work [J] | stored energy change [J] | "
              "dissipated [J] | of which drag [J] | residual [J] |", "|---|---:|---:|---:|---:|---:|---:|",
-             f"| 15-DOF | {eb['engine_work']:.1f} | {eb['actuator_work']:.3f} | {eb['stored']:.1f} | "
-             f"{eb['dissipated']:.1f} | {eb['drag']:.1f} | {eb['residual']:.2g} |"]
+             f"| 15-DOF ({mesh_loads} mesh loads) | {eb['engine_work']:.1f} | {eb['actuator_work']:.3f} | "
+             f"{eb['stored']:.1f} | {eb['dissipated']:.1f} | {eb['drag']:.1f} | {eb['residual']:.2g} |",
+             f"| 15-DOF ({other} mesh loads) | {eb_o['engine_work']:.1f} | {eb_o['actuator_work']:.3f} | "
+             f"{eb_o['stored']:.1f} | {eb_o['dissipated']:.1f} | {eb_o['drag']:.1f} | {eb_o['residual']:.2g} |"]
     if res4 is not None:
         text.append(f"| 4-DOF | {eb4['work']:.1f} | 0 | {eb4['stored']:.1f} | {eb4['dissipated']:.1f} | "
                     f"{eb4['drag']:.1f} | {eb4['residual']:.2g} |")
@@ -949,6 +1121,8 @@ def main(argv=None) -> int:
     ap.add_argument("--shift", default="3-4", help=f"one of {', '.join(SHIFTS)} (default 3-4)")
     ap.add_argument("--sync-actuation", default="hydraulic", help=f"one of {', '.join(SYNC_ACTUATIONS)}")
     ap.add_argument("--throttle", type=float, default=0.5)
+    ap.add_argument("--mesh-loads", default="transmitted", help=f"one of {', '.join(MESH_LOADS)}: the mesh "
+                    "loads of the report's run (the report compares it with the other)")
     ap.add_argument("--T-oil", type=float, default=None, help="oil temperature of the drag elements [K] "
                                                               "(default 353.15)")
     ap.add_argument("--out", default="out")
@@ -956,10 +1130,12 @@ def main(argv=None) -> int:
     try:
         _check(args.scenario, args.shift, args.sync_actuation, args.throttle)
         _check_drag(True, args.T_oil)
+        _check_mesh_loads(args.mesh_loads, True)
     except (ModelError, ParameterError) as exc:
         ap.error(str(exc))
     t0 = time.perf_counter()
     path = report(args.scenario, args.shift, args.out, sync_actuation=args.sync_actuation, throttle=args.throttle,
+                  mesh_loads=args.mesh_loads,
                   T_oil=args.T_oil)
     text = path.read_text(encoding="utf-8")
     line = next((ln for ln in text.splitlines() if ln.startswith("Real-time factor")), "")

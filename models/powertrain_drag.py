@@ -51,7 +51,7 @@ from pathlib import Path
 import acausal as ac
 from acausal import Eq, Parameter, Variable, der
 from acausal.errors import ModelError
-from acausal.library.drag import GearMeshFriction
+from acausal.library.drag import GearMeshFriction, GearMeshFrictionTransmitted
 from acausal.library.rotational import Fixed, Inertia
 from acausal.library.rotational.interfaces import PartialCompliant
 from acausal.models.params.drag import (PLACEHOLDER_DRAG, DCTDrag, MeshSpec, damping_tables,
@@ -110,6 +110,23 @@ def _check_options(damping, body_map, m):
                                                  "(BODY_MAP_15DOF fits dct_powertrain_15dof)")
 
 
+def _check_load_signals(signals: dict, linearised: bool, record: DCTDrag):
+    if not signals:
+        return
+    if linearised:
+        raise ModelError("add_drag: load_signals needs linearised=False (a linearised mesh is a damper at the "
+                         "state's constant load)",
+                         hint="pass linearised=False for simulation, or leave load_signals out")
+    meshes = [s.name for s in record.meshes]
+    problems = [f"{n!r} is not a mesh of the drag record" for n in signals if n not in meshes]
+    for n, v in signals.items():
+        if not (isinstance(v, tuple) and len(v) == 2 and isinstance(v[1], (int, float)) and math.isfinite(v[1])):
+            problems.append(f"{n!r}: {v!r} is not a (signal, k_in) pair with a finite number k_in")
+    if problems:
+        raise ModelError(f"add_drag: {len(problems)} problem(s) with load_signals", problems=problems,
+                         hint=f"mesh name -> (torque Output, factor k_in); meshes: {', '.join(meshes)}")
+
+
 def drag_table(state: str, *, record: DCTDrag = PLACEHOLDER_DRAG, T_oil: float | None = None,
                engine_speed: float | None = None, damping: str = "tangent", body_map: dict | None = None,
                tr: Transmission = TRANSMISSION):
@@ -139,7 +156,7 @@ def drag_table(state: str, *, record: DCTDrag = PLACEHOLDER_DRAG, T_oil: float |
 
 def add_drag(m: ac.Model, state: str, *, T_oil: float | None = None, linearised: bool = True,
              damping: str = "tangent", record: DCTDrag = PLACEHOLDER_DRAG, engine_speed: float | None = None,
-             body_map: dict | None = None, tr: Transmission = TRANSMISSION):
+             body_map: dict | None = None, tr: Transmission = TRANSMISSION, load_signals: dict | None = None):
     """Add the drag of `record` to a built powertrain model (by component name); return the drag table.
 
     Parameters
@@ -165,6 +182,10 @@ def add_drag(m: ac.Model, state: str, *, T_oil: float | None = None, linearised:
         Record body -> inertia name in `m` (None: housing).
     tr : Transmission
         Gear ratios and engine torque of the operating point.
+    load_signals : dict, optional
+        Mesh element name -> (torque signal, k_in): these meshes become `GearMeshFrictionTransmitted`, their
+        load the signal (an Output of the model, e.g. a synchroniser's `tau_transmitted`) times k_in, floored
+        at the mesh's idle torque T_idle (nonlinear only). The other meshes keep the state's constant loads.
 
     Returns
     -------
@@ -173,6 +194,8 @@ def add_drag(m: ac.Model, state: str, *, T_oil: float | None = None, linearised:
     """
     bm = BODY_MAP_15DOF if body_map is None else body_map
     _check_options(damping, bm, m)
+    signals = dict(load_signals or {})
+    _check_load_signals(signals, linearised, record)
     table = drag_table(state, record=record, T_oil=T_oil, engine_speed=engine_speed, damping=damping,
                        body_map=bm, tr=tr)
     housing = None
@@ -200,7 +223,10 @@ def add_drag(m: ac.Model, state: str, *, T_oil: float | None = None, linearised:
     elements = rec.elements()
     for name, row in table.iterrows():
         s = specs[name]
-        if isinstance(s, MeshSpec) and name in loads:
+        if isinstance(s, MeshSpec) and name in signals:
+            e = GearMeshFrictionTransmitted(PREFIX + name, r_w=s.r_w, b=s.b, T_idle=s.T_idle,
+                                            k_in=float(signals[name][1]), oil=rec.oil, T_oil=T)
+        elif isinstance(s, MeshSpec) and name in loads:
             e = GearMeshFriction(PREFIX + name, r_w=s.r_w, b=s.b, T_load=loads[name]["T_load"], oil=rec.oil, T_oil=T)
         else:
             proto = elements[name]
@@ -209,6 +235,8 @@ def add_drag(m: ac.Model, state: str, *, T_oil: float | None = None, linearised:
             opts = {"use_support": True} if getattr(proto, "use_support", False) else {}
             e = type(proto)(PREFIX + name, **opts, **kw)
         e = m.add(e)
+        if name in signals:
+            m.connect(signals[name][0], e.T_in)
         body = flange_of(row["component"])
         against = row["against_component"] if isinstance(row["against_component"], str) else None
         if hasattr(e, "flange_a"):                       # between two flanges: flange_a the reference

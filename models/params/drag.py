@@ -206,10 +206,12 @@ def body_speeds(state: str, *, engine_speed: float, p: Transmission = TRANSMISSI
 
 
 def state_operating_point(state: str, *, record: DCTDrag = PLACEHOLDER_DRAG, p: Transmission = TRANSMISSION,
-                          engine_speed: float | None = None) -> tuple[dict, dict]:
+                          engine_speed: float | None = None,
+                          engine_torque: float | None = None) -> tuple[dict, dict]:
     """(speeds, params) of every drag element of `record` in a shift state: w_rel = speed(body) - speed(against),
     and the mesh loads: the engaged gear's mesh carries the engine torque, its path's final drive the engine
-    torque times the gear ratio (p.engine_torque); every other mesh its idle torque T_idle."""
+    torque times the gear ratio (`engine_torque` [N*m], default p.engine_torque); every other mesh its idle
+    torque T_idle (not listed in params)."""
     from acausal.models.dct_powertrain_15dof import parse_state
     st = parse_state(state)
     sp = body_speeds(state, engine_speed=record.engine_speed if engine_speed is None else engine_speed, p=p)
@@ -217,12 +219,13 @@ def state_operating_point(state: str, *, record: DCTDrag = PLACEHOLDER_DRAG, p: 
     for name in record.specs():
         body, against = record.location(name)
         speeds[name] = sp[body] - sp[against]
+    T_e = p.engine_torque if engine_torque is None else float(engine_torque)
     params = {}
     for s in record.meshes:
         if s.name == f"mesh{st.gear}":
-            params[s.name] = {"T_load": p.engine_torque}
+            params[s.name] = {"T_load": T_e}
         elif s.name == f"final_drive{st.clutch}":
-            params[s.name] = {"T_load": p.engine_torque * p.gearbox.ratio(st.gear)}
+            params[s.name] = {"T_load": T_e * p.gearbox.ratio(st.gear)}
     return speeds, params
 
 

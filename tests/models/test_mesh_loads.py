@@ -1,0 +1,321 @@
+"""Mesh-friction loads that follow the clutch hand-over in the 15-DOF shift (acausal.models.dct_shift_15dof,
+mesh_loads='transmitted'; acausal.library.drag.GearMeshFrictionTransmitted).
+
+Checked against:
+* the mesh-friction law written out again here in numpy (ISO/TR 14179-2 form of the GearMeshFriction docstring,
+  the oil viscosity from the Oil record), evaluated at the logged transmitted torque, for every loaded mesh and
+  every sample of the run; the idler meshes at their constant idle load;
+* the torque balance of each path, written here from the logged torques of the components (engine source,
+  clutches, every drag element on the path's bodies, the synchroniser ring) and the logged accelerations of the
+  path's inertias (massless springs pass their torque unchanged, ideal gears reflect it by the ratio): the
+  synchroniser teeth torque that loads the meshes is the torque the path passes through its gear;
+* the closed form of `state_operating_point` (the engaged gear's mesh at the engine torque, its final drive at
+  the engine torque times the ratio, every other mesh at its idle torque) before the shift and after lock-up,
+  with the engine torque less the upstream inertia and drag torques; the off-going path after the hand-over
+  carries only the torque of its own drag (an idle-level load);
+* the energy balance of every run (engine + actuator work = stored-energy change + dissipation, the drag's loss
+  power included);
+* the linearisation: with `linearisation_params` the transmitted-load model linearises to exactly the
+  static-load model's A matrix (one model, two analyses).
+
+Runs: the 3-4 power-on upshift hand-over (scenario 'shift', 1.5 s) and the 4-3 downshift up to 0.1 s after
+its phases (lock-up is before), both with the default transmitted loads.
+"""
+
+import math
+
+import numpy as np
+import pytest
+
+import acausal as ac
+from acausal.errors import ModelError, ParameterError
+from acausal.library.drag import GearMeshFriction, GearMeshFrictionTransmitted
+from acausal.library.blocks import Constant
+from acausal.library.rotational import Inertia
+from acausal.models import dct_shift_15dof as s15
+from acausal.models import powertrain_drag as pdg
+from acausal.models.dct_shift_control import ShiftSettings
+from acausal.models.params.drag import PLACEHOLDER_DRAG as REC
+from acausal.models.params.drag import state_operating_point
+from acausal.models.params.transmission import TRANSMISSION as TR
+
+GB = TR.gearbox
+SETTINGS = ShiftSettings()
+PATH_GEARS = {1: (1, 3, 5), 2: (2, 4, 6)}
+_RUNS = {}
+
+
+def run(key):
+    if key not in _RUNS:
+        if key == "shift_34":
+            _RUNS[key] = s15.simulate("shift", "3-4", sync_actuation="force")
+        elif key == "shift_43":
+            t_end = SETTINGS.t_shift + SETTINGS.inertia_phase + SETTINGS.torque_phase + 0.1
+            _RUNS[key] = s15.simulate("shift", "4-3", sync_actuation="force", t_end=t_end)
+        else:
+            raise KeyError(key)
+    return _RUNS[key]
+
+
+def shift_of(key):
+    return {"shift_34": "3-4", "shift_43": "4-3"}[key]
+
+
+def law_numpy(w, T_load, e, T_oil):
+    """GearMeshFriction's law by hand (its docstring): tau = mu_m H_V T_load w / w_s with
+    mu_m = 0.048 (F_bt/b / (v_sum rho_red))**0.2 eta**-0.05 Ra**0.25 X_L in N, mm, m/s, mPa s, um."""
+    v = e.value
+    ws = np.sqrt(w ** 2 + v("w_small") ** 2)
+    F_bt = T_load / (v("r_w") * np.cos(v("alpha_wt")))
+    v_sum = 2 * ws * v("r_w") * np.sin(v("alpha_wt"))
+    eta = REC.oil.mu(T_oil) * 1e3
+    mu_m = 0.048 * ((F_bt / (v("b") * 1e3)) / (v_sum * v("rho_red") * 1e3)) ** 0.2 * eta ** -0.05 \
+        * (v("Ra") * 1e6) ** 0.25 * v("X_L")
+    return mu_m * v("H_V") * T_load * w / ws
+
+
+# -- the loss law at the transmitted torque ----------------------------------------------------------------------
+@pytest.mark.parametrize("key", ["shift_34", "shift_43"])
+def test_mesh_loss_is_the_law_at_the_transmitted_torque(key):
+    """Every loaded mesh (the two gears' meshes and both final drives): T_load = sqrt((k T_teeth)**2 + T_idle**2)
+    from the logged synchroniser teeth torque (k = 1/ratio for a gear mesh, 1 for a final drive), and the
+    logged friction torque is the law at that load, sample by sample; the idler meshes at their idle load.
+    The loads sweep from idle to full load through the hand-over."""
+    res = run(key)
+    a, b = (int(x) for x in shift_of(key).split("-"))
+    m = res.model
+    T_oil = REC.T_oil
+    loaded = {f"mesh{a}": (1 if a % 2 else 2, 1 / GB.ratio(a)), f"mesh{b}": (1 if b % 2 else 2, 1 / GB.ratio(b)),
+              "final_drive1": (1, 1.0), "final_drive2": (2, 1.0)}
+    assert s15.transmitted_meshes(shift_of(key)) == pytest.approx(loaded)
+    for spec in REC.meshes:
+        e = m.components[f"drag_{spec.name}"]
+        w = np.asarray(res[f"drag_{spec.name}.w_rel"])
+        if spec.name in loaded:
+            assert isinstance(e, GearMeshFrictionTransmitted)
+            k, k_in = loaded[spec.name]
+            T_load = np.hypot(k_in * np.asarray(res[f"sync{k}.tau_teeth"]), spec.T_idle)
+            assert np.allclose(res[f"drag_{spec.name}.T_load"], T_load, rtol=1e-9, atol=0)
+        else:
+            assert type(e) is GearMeshFriction and e.value("T_load") == spec.T_idle
+            T_load = spec.T_idle
+        tau = law_numpy(w, T_load, e, T_oil)
+        assert np.allclose(res[f"drag_{spec.name}.tau"], tau, rtol=1e-8, atol=1e-12), spec.name
+    # through the hand-over the off-going gear's mesh unloads and the on-coming one takes the load
+    T_a, T_b = res[f"drag_mesh{a}.T_load"], res[f"drag_mesh{b}.T_load"]
+    assert T_a[0] > 60 and T_a[-1] < 3 and T_b[0] < 3 and T_b[-1] > 60
+
+
+# -- the torque balance of a path -------------------------------------------------------------------------------
+ENGINE_SIDE = ("engine", "dmf_primary", "dmf_secondary", "clutch_drum")
+
+
+def path_bodies(k, with_engine):
+    """Inertias of path k (hub, input-shaft pinions, the idler gears) with their reflection factor to the
+    input shaft (1, or 1/ratio for a gear), and the engine side (factor 1) if `with_engine`."""
+    f = {f"hub{k}": 1.0, f"pinions{k}": 1.0, **{f"gear{g}": 1 / GB.ratio(g) for g in PATH_GEARS[k]}}
+    if with_engine:
+        f.update({n: 1.0 for n in ENGINE_SIDE})
+    return f
+
+
+def teeth_torque_balance(res, k, gear, with_engine):
+    """The torque [N m] the synchroniser teeth of path k carry (gear to hub), from the path's torque balance:
+    sum over its bodies of (external torque - J a) times the reflection factor = (tau_teeth + J_ring a_ring)/r,
+    r the ratio of the engaged gear. External torques: the engine source, the clutches whose one side only is
+    in the set, every drag element acting on a body of the set (-tau on its body, +tau on its reference)."""
+    f = path_bodies(k, with_engine)
+    m = res.model
+    total = np.zeros_like(res.t, dtype=float)
+    for name, fac in f.items():
+        total -= m.components[name].value("J") * np.asarray(res[f"{name}.a"]) * fac
+    if with_engine:
+        total += np.asarray(res["engine_source.tau"])
+    for j in (1, 2):
+        on_drum, on_hub = "clutch_drum" in f, f"hub{j}" in f
+        if on_drum != on_hub:
+            total += np.asarray(res[f"clutch{j}.tau"]) * (1.0 if on_drum else -1.0)
+    for name in REC.specs():
+        body, against = (pdg.BODY_MAP_15DOF[x] for x in REC.location(name))
+        tau = np.asarray(res[f"drag_{name}.tau"])
+        if body in f:
+            total -= tau * f[body]
+        if against in f:
+            total += tau * f[against]
+    J_ring = m.components[f"sync{k}"].value("J_ring")
+    return GB.ratio(gear) * total - J_ring * np.asarray(res[f"sync{k}.a_ring"])
+
+
+@pytest.mark.parametrize("key", ["shift_34", "shift_43"])
+def test_loads_before_the_shift_are_the_operating_point(key):
+    """Before the hand-over (clutch a stuck, both gears engaged): the teeth torque of the driving path is its
+    torque balance; the loads are those of `state_operating_point` for the pre-shift state at the engine torque
+    less the upstream inertia and drag torques (the quasi-static acceleration takes a few per cent of it); the
+    final drive's load is the output shaft's torque within the synchroniser hub's and pinion's share (< 1 N m);
+    the on-coming gear's mesh and final drive carry only the idle path's drag (torque balance of its hub,
+    pinions and idler gears without the engine: under 3 N m at the gear), floored at their idle torque."""
+    res = run(key)
+    shift = shift_of(key)
+    a, b = (int(x) for x in shift.split("-"))
+    k_off, k_on = (1 if a % 2 else 2), (1 if b % 2 else 2)
+    t = res.t
+    win = (t > SETTINGS.t_shift - 0.1) & (t < SETTINGS.t_shift - 0.005)
+    assert res.modes[f"clutch{k_off}"][np.argmax(win)] == "stuck"
+    teeth = np.asarray(res[f"sync{k_off}.tau_teeth"])
+    balance = teeth_torque_balance(res, k_off, a, with_engine=True)
+    assert np.max(np.abs(teeth[win] - balance[win])) < 1e-3 * np.max(teeth[win])
+    bal_idle = teeth_torque_balance(res, k_on, b, with_engine=False)    # the idle path: its drag only
+    idle = np.asarray(res[f"sync{k_on}.tau_teeth"])
+    assert np.max(np.abs(idle[win] - bal_idle[win])) < 0.02 and np.max(np.abs(idle[win])) < 3.0
+    T_e = np.asarray(res["engine_source.tau"])[win]
+    T_net = balance[win] / GB.ratio(a)                         # engine torque less inertia and drag upstream
+    assert np.all(np.abs(T_net - T_e) < 0.06 * T_e)
+    state = s15.pre_shift_state(shift)
+    idx = np.flatnonzero(win)
+    for j in range(0, len(idx), max(1, len(idx) // 20)):
+        i = idx[j]
+        _, loads = state_operating_point(state, engine_torque=float(T_net[j]))
+        for mesh in (f"mesh{a}", f"final_drive{k_off}"):
+            want = math.hypot(loads[mesh]["T_load"], REC.specs()[mesh].T_idle)
+            assert res[f"drag_{mesh}.T_load"][i] == pytest.approx(want, rel=1e-3), mesh
+        for mesh, kin in ((f"mesh{b}", 1 / GB.ratio(b)), (f"final_drive{k_on}", 1.0)):
+            assert mesh not in loads                              # static: its idle torque
+            want = math.hypot(kin * bal_idle[i], REC.specs()[mesh].T_idle)
+            assert res[f"drag_{mesh}.T_load"][i] == pytest.approx(want, abs=0.02), mesh
+            assert res[f"drag_{mesh}.T_load"][i] < 0.05 * res[f"drag_mesh{a}.T_load"][i]
+    shaft = -np.asarray(res[f"output_shaft{k_off}.tau"])[win]
+    assert np.max(np.abs(np.asarray(res[f"drag_final_drive{k_off}.T_load"])[win] - shaft)) < 1.0
+    # the static option's load of the old gear's mesh is the record's 50 N m, well below what it transmits
+    assert np.min(res[f"drag_mesh{a}.T_load"][win]) > 1.4 * TR.engine_torque
+
+
+@pytest.mark.parametrize("key", ["shift_34", "shift_43"])
+def test_after_the_handover_the_oncoming_path_carries_the_load(key):
+    """After lock-up (clutch b stuck, clutch a open): the on-coming path's teeth torque is its torque balance
+    with the engine, its mesh and final drive at `state_operating_point` of the post-shift state at the engine
+    torque less the upstream inertia and drag; the off-going path's teeth carry only the torque of its own drag
+    and inertia (torque balance of hub, pinions and idler gears without the engine: a few tenths of a N m to
+    2 N m), so its loads are its idle torque within that."""
+    res = run(key)
+    shift = shift_of(key)
+    a, b = (int(x) for x in shift.split("-"))
+    k_off, k_on = (1 if a % 2 else 2), (1 if b % 2 else 2)
+    q = s15.metrics(res, shift)
+    t = res.t
+    win = t > q.t_lockup + 0.05
+    assert win.sum() > 20 and res.modes[f"clutch{k_on}"][-1] == "stuck" and res.modes[f"clutch{k_off}"][-1] == "free"
+    on = np.asarray(res[f"sync{k_on}.tau_teeth"])
+    bal_on = teeth_torque_balance(res, k_on, b, with_engine=True)
+    assert np.max(np.abs(on[win] - bal_on[win])) < 1e-3 * np.max(on[win])
+    off = np.asarray(res[f"sync{k_off}.tau_teeth"])
+    bal_off = teeth_torque_balance(res, k_off, a, with_engine=False)
+    assert np.max(np.abs(off[win] - bal_off[win])) < 0.02
+    assert 0.1 < np.max(np.abs(off[win])) < 2.5
+    T_net = bal_on[win] / GB.ratio(b)            # the engine torque less the inertia torques of the shuffle
+    post = {4: "4th_c2_sync1_3rd", 3: "3rd_c1_sync2_4th"}[b]           # gear b on clutch b, gear a held
+    idx = np.flatnonzero(win)
+    for j in range(0, len(idx), max(1, len(idx) // 20)):
+        i = idx[j]
+        _, loads = state_operating_point(post, engine_torque=float(T_net[j]))
+        for mesh in (f"mesh{b}", f"final_drive{k_on}"):
+            want = math.hypot(loads[mesh]["T_load"], REC.specs()[mesh].T_idle)
+            assert res[f"drag_{mesh}.T_load"][i] == pytest.approx(want, rel=1e-3), mesh
+        for mesh, kin in ((f"mesh{a}", 1 / GB.ratio(a)), (f"final_drive{k_off}", 1.0)):
+            assert mesh not in loads
+            want = math.hypot(kin * bal_off[i], REC.specs()[mesh].T_idle)
+            assert res[f"drag_{mesh}.T_load"][i] == pytest.approx(want, abs=0.02), mesh
+            assert res[f"drag_{mesh}.T_load"][i] < 0.05 * res[f"drag_mesh{b}.T_load"][i]
+
+
+# -- energy balance ------------------------------------------------------------------------------------------------
+@pytest.mark.parametrize("key", ["shift_34", "shift_43"])
+def test_energy_balance(key):
+    """engine work + actuator work = stored-energy change + dissipation; the drag term is the loss integral of
+    every drag element (the transmitted-load meshes included), each dissipating (loss_power >= 0)."""
+    res = run(key)
+    eb = s15.energy_balance(res)
+    names = [f"drag_{n}" for n in REC.specs()]
+    for n in names:
+        assert np.min(res[f"{n}.loss_power"]) >= -1e-9, n
+    assert eb["drag"] == pytest.approx(sum(eb["parts"][n] for n in names), rel=1e-12)
+    mesh = s15.mesh_friction_energy(res)
+    assert mesh == pytest.approx(sum(eb["parts"][f"drag_{s.name}"] for s in REC.meshes), rel=1e-12)
+    assert mesh > 100 * 2e-5 * eb["engine_work"]
+    assert eb["engine_work"] > 1e3
+    assert abs(eb["residual"]) < 2e-5 * eb["engine_work"], eb
+
+
+# -- one model, two analyses --------------------------------------------------------------------------------------
+def test_linearisation_equals_the_static_load_model():
+    """`linearisation_params` turns each transmitted-load mesh into the constant-load element of the state
+    (k_in = 0, T_idle = the state's load): the transmitted model's A matrix at a steady point before the shift
+    is the static-load model's with its own linearisation parameters."""
+    res = run("shift_34")
+    state = "3rd_c1_sync2_4th"
+    t_p = SETTINGS.t_shift - 0.03
+    op = res.at(t_p)
+    cm_t = ac.compile_model(res.model)
+    cm_s = ac.compile_model(s15.model(scenario="shift", shift="3-4", sync_actuation="force", mesh_loads="static"))
+    assert cm_t.state_names == cm_s.state_names
+    pl_t = s15.linearisation_params(state, mesh_loads="transmitted")
+    pl_s = s15.linearisation_params(state, mesh_loads="static")
+    assert pl_t["drag_mesh3.k_in"] == 0.0 and pl_t["drag_mesh3.T_idle"] == pl_s["drag_mesh3.T_load"] == 50.0
+    A_t = ac.linearize(cm_t, op, params=pl_t).A
+    A_s = ac.linearize(cm_s, op, params=pl_s).A
+    assert np.max(np.abs(A_t - A_s)) < 1e-9 * np.max(np.abs(A_s))
+    # without the parameters the transmitted loads couple the mesh friction to the teeth deflection
+    A_free = ac.linearize(cm_t, op).A
+    assert np.max(np.abs(A_free - A_s)) > 1e-6 * np.max(np.abs(A_s))
+
+
+# -- the library element -------------------------------------------------------------------------------------------
+def test_element_is_the_mesh_friction_at_the_floored_load():
+    """GearMeshFrictionTransmitted on a spinning inertia, fed a constant torque: its torque is GearMeshFriction's
+    at sqrt((k_in T_in)**2 + T_idle**2); with k_in = 0 (run-time parameter) GearMeshFriction's at T_idle."""
+    m = ac.Model("mesh_load_element")
+    j = m.add(Inertia("j", J=0.01))
+    e = m.add(GearMeshFrictionTransmitted("e", r_w=0.03, k_in=0.5, T_idle=2.0))
+    src = m.add(Constant("src", k=-60.0))
+    m.connect(j.flange_b, e.flange)
+    m.connect(src.y, e.T_in)
+    cm = ac.compile_model(m)
+    for k_in, load in ((0.5, math.hypot(30.0, 2.0)), (0.0, 2.0)):
+        res = ac.simulate(cm, 0.05, x0={"j.w": 200.0}, params={"e.k_in": k_in})
+        ref = GearMeshFriction("ref", r_w=0.03, T_load=load)
+        w = np.asarray(res["j.w"])
+        assert w[-1] < w[0]
+        assert np.allclose(res["e.T_load"], load, rtol=1e-12)
+        assert np.allclose(res["e.tau"], [ref.torque(x) for x in w], rtol=1e-9)
+        assert e.torque(float(w[0]), T_load=load) == pytest.approx(ref.torque(float(w[0])), rel=1e-12)
+
+
+# -- typed errors --------------------------------------------------------------------------------------------------
+@pytest.mark.parametrize("kw, exc, words", [
+    (dict(mesh_loads="dynamic"), ModelError, ["mesh_loads", "dynamic", "transmitted"]),
+    (dict(mesh_loads="transmitted", drag=False), ModelError, ["mesh_loads", "drag=True"]),
+    (dict(mesh_loads="static", drag="constant"), ModelError, ["mesh_loads", "drag=True"]),
+])
+def test_bad_mesh_load_options(kw, exc, words):
+    with pytest.raises(exc) as info:
+        s15.model(**kw)
+    text = str(info.value) + str(getattr(info.value, "hint", ""))
+    for w in words:
+        assert w in text
+
+
+def test_bad_load_signals_and_element_values():
+    m = s15.model(scenario="shift", drag=False)
+    sig = m.components["sync1"].tau_transmitted
+    with pytest.raises(ModelError, match="linearised=False"):
+        pdg.add_drag(m, "3rd_c1_sync2_4th", load_signals={"mesh3": (sig, 1.0)})
+    with pytest.raises(ModelError) as info:
+        pdg.add_drag(m, "3rd_c1_sync2_4th", linearised=False, load_signals={"mesh7": (sig, 1.0),
+                                                                            "mesh3": (sig, "x")})
+    text = str(info.value) + " ".join(info.value.problems)
+    assert "mesh7" in text and "mesh3" in text
+    with pytest.raises(ParameterError, match="T_idle"):
+        GearMeshFrictionTransmitted("bad", T_idle=0.0)
+    with pytest.raises(ModelError, match="T_load"):
+        GearMeshFrictionTransmitted("e").torque(10.0)
+    # without drag elements the option is irrelevant and the default is accepted
+    assert "drag_mesh3" not in s15.model(scenario="shift", drag=False).components
