@@ -38,9 +38,19 @@ Drag (`model(drag=True)`, the default; Walker thesis 5.5.1, issue 14): the nonli
 `acausal.models.powertrain_drag.add_drag(m, state, linearised=False)` for the pre-shift state (gear a on its
 clutch, the other synchroniser holding b, e.g. '3rd_c1_sync2_4th'): bearings of the input and output shafts and
 the carrier, the idler gears' needle bearings (against their output shaft), mesh friction, churning, both
-clutches' open-disc drag (drum to hub: zero while a clutch is stuck) and the nested input shafts. The mesh loads
-are constant parameters `drag_<mesh>.T_load`: the pre-shift state's (the engaged gear's mesh and final drive at
-the record's engine torque, the other meshes at their idle torque); they do not follow the hand-over. The oil
+clutches' open-disc drag (drum to hub: zero while a clutch is stuck) and the nested input shafts. Mesh loads
+(`mesh_loads`): with 'transmitted' (the default) the meshes of the shift's two gears and both final drives are
+`GearMeshFrictionTransmitted` elements whose load is the torque their path's synchroniser teeth transmit
+(`TransmittingSynchroniser.tau_transmitted`, reflected to the mesh's pinion; floored smoothly at the mesh's idle
+torque), so through the hand-over the loss moves from the off-going path's meshes to the on-coming path's; the
+teeth torque is a function of the states (teeth deflection and slip), so the friction it loads forms no algebraic
+loop. With 'static' every load is a constant parameter `drag_<mesh>.T_load`, the pre-shift state's (the engaged
+gear's mesh and final drive at the record's 50 N m engine torque, the other meshes at their idle torque), the
+former behaviour. Why 'transmitted' is the default: before the shift the old gear's mesh transmits the run's
+engine torque (about 80 N m at half throttle, not the record's 50 N m), and after the hand-over the static loads
+leave the loaded friction on the now idle path and the idle friction on the loaded one; the linearisation does
+not need the static model (`linearisation_params` sets the transmitted-load meshes to the state's constant
+loads: the same A matrix, tested). The report compares the two options (`mesh_load_comparison`). The oil
 temperature is a run-time parameter of every element (`simulate(..., T_oil=...)`, `drag_params`). The drag
 replaces the constant 1 N m idle-path placeholder `Shift15Settings.idle_drag`, which is kept as the option
 `drag="constant"` (the constant drag the closed form D7 of the synchronising time assumes); `drag=False`: none.
@@ -51,7 +61,8 @@ Modelling notes: the Synchroniser takes its blocker ring's inertia relative to t
 engaged, the ring turns with the gear and the term J_ring (a_gear - a_hub) adds a relative inertia between gear
 and synchroniser hub that the free-vibration model does not have: it lowers the highest (gear-on-sync) modes
 (measured in the tests and the report). Not modelled: engine harmonics (option `harmonics`), backlash (chapter 11,
-`dct_backlash`), the load-dependent mesh loss through the hand-over (see Drag).
+`dct_backlash`); the cone torque while a synchroniser synchronises does not load the mesh friction (only the
+meshed teeth's torque does: the cone phase lasts 10-15 ms).
 
 PLACEHOLDER DATA: the transmission record, the synchroniser geometry (acausal.models.params.synchroniser), the
 controller settings (ShiftSettings) and this model's record (acausal.models.params.shift_15dof): FOUND public
@@ -895,7 +906,13 @@ def _mesh_load_section(res_t, res_s, shift, settings, eb_s) -> list:
              "| quantity | unit | transmitted | static | difference |", "|---|---|---:|---:|---:|"]
     for label, (x_t, x_s, unit) in rows.items():
         den = max(abs(x_t), abs(x_s))
-        rel = f"{100 * (x_t - x_s) / den:+.2f} %" if den > 0 and np.isfinite(den) else "-"
+        floor = _FLOOR.get(unit, 0.0)
+        if not (np.isfinite(den) and den > 0):
+            rel = "-"
+        elif den < floor:                              # a clutch that carries nothing: no relative difference
+            rel = f"{x_t - x_s:+.3g} {unit} (both below {floor:g} {unit})"
+        else:
+            rel = f"{100 * (x_t - x_s) / den:+.2f} %"
         lines.append(f"| {label} | {unit} | {x_t:.5g} | {x_s:.5g} | {rel} |")
     lines += ["", f"Energy balance of the static-load run: residual {eb_s['residual']:.2g} J of "
               f"{eb_s['engine_work']:.1f} J engine work.", ""]

@@ -14,7 +14,9 @@ churning, the open clutch, the nested input shafts) to an already built 15-DOF m
   the tangent d(tau)/d(w_rel) (default) or the secant tau/w_rel;
 * ``linearised=False`` (for simulation): the nonlinear elements of `acausal.library.drag` themselves, with the
   oil temperature a run-time parameter (`params={"drag_clutch2_drag.T_oil": 313.15}`), the loaded meshes at the
-  state's loads.
+  state's loads; or, for the meshes given in ``load_signals`` (mesh name -> (torque Output, factor)),
+  `GearMeshFrictionTransmitted` elements whose load is that signal during the run (the 15-DOF shift model's
+  mesh_loads='transmitted').
 
 Which damping the modal models use. The tangent is the linearisation of the nonlinear drag: small vibrations
 about the operating point see d(tau)/d(w_rel), so it is what the stability and the decay of the modes depend on,

@@ -239,8 +239,8 @@ def test_linearisation_matches_the_free_vibration_model(t_point, state):
     transient model's oscillatory eigenvalues contain the free-vibration model's, both with the same drag
     linearised at the same point: the free-vibration model with its default (tangent) drag at the run's engine
     speed (oil at the record's 80 degC, as the run), the transient model's nonlinear drag elements linearised
-    there, with the mesh loads of the state (the transient keeps the pre-shift loads as parameters) and the
-    needle bearings the state locks switched off (the free-vibration model leaves them out). With the blocker
+    there, with the mesh loads of the state (the transient's transmitted-load meshes set to the state's
+    constant loads by k_in = 0, T_idle = load) and the needle bearings the state locks switched off (the free-vibration model leaves them out). With the blocker
     ring's relative inertia switched off (J_ring -> 1e-8) the natural frequencies agree to 1e-4; the remaining
     differences are damping: the engine map's slope and the road load, absent from the free-vibration model.
     With the ring's inertia (the Synchroniser takes it relative to the hub: J_ring (a_gear - a_hub)) the
@@ -256,7 +256,15 @@ def test_linearisation_matches_the_free_vibration_model(t_point, state):
     ref = _natural_frequencies(ref_lin.A)
     assert len(ref) == 14
     _, loads = state_operating_point(state)
-    same = {f"drag_{m.name}.T_load": loads.get(m.name, {}).get("T_load", m.T_idle) for m in PLACEHOLDER_DRAG.meshes}
+    # the held gears' meshes and the final drives follow the teeth torque (mesh_loads='transmitted', the
+    # default): k_in = 0 and T_idle = the state's load make them the constant-load element; the others: T_load
+    st = d15.parse_state(state)
+    followed = {f"mesh{st.sync1}", f"mesh{st.sync2}", "final_drive1", "final_drive2"}
+    same = {}
+    for m in PLACEHOLDER_DRAG.meshes:
+        load = loads.get(m.name, {}).get("T_load", m.T_idle)
+        same.update({f"drag_{m.name}.k_in": 0.0, f"drag_{m.name}.T_idle": load} if m.name in followed
+                    else {f"drag_{m.name}.T_load": load})
     for name in locked_elements(state):
         if name.startswith("needle_"):
             same.update({f"drag_{name}.f0": 0.0, f"drag_{name}.f1": 0.0})
