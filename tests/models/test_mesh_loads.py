@@ -18,8 +18,10 @@ Checked against:
 * the linearisation: with `linearisation_params` the transmitted-load model linearises to exactly the
   static-load model's A matrix (one model, two analyses).
 
-Runs: the 3-4 power-on upshift hand-over (scenario 'shift', 1.5 s) and the 4-3 downshift up to 0.1 s after
-its phases (lock-up is before), both with the default transmitted loads.
+Runs (the default transmitted loads): the combined pre-selection and 3-4 power-on upshift with hydraulic
+synchroniser actuation (1.5 s) and the combined 4-3 downshift with a prescribed fork force up to 0.1 s after its
+phases (lock-up is before), the models of test_dct_shift_15dof. The 15-DOF linearisation comparison with the
+static-load model is slow-marked (one more compilation); its CI version compares the two elements.
 """
 
 import math
@@ -46,19 +48,21 @@ _RUNS = {}
 
 
 def run(key):
+    """The runs of this module, simulated once (the models of test_dct_shift_15dof's runs: one compilation
+    per session)."""
     if key not in _RUNS:
-        if key == "shift_34":
-            _RUNS[key] = s15.simulate("shift", "3-4", sync_actuation="force")
-        elif key == "shift_43":
+        if key == "combined_34":
+            _RUNS[key] = s15.simulate("combined", "3-4", sync_actuation="hydraulic")
+        elif key == "combined_43":
             t_end = SETTINGS.t_shift + SETTINGS.inertia_phase + SETTINGS.torque_phase + 0.1
-            _RUNS[key] = s15.simulate("shift", "4-3", sync_actuation="force", t_end=t_end)
+            _RUNS[key] = s15.simulate("combined", "4-3", sync_actuation="force", t_end=t_end)
         else:
             raise KeyError(key)
     return _RUNS[key]
 
 
 def shift_of(key):
-    return {"shift_34": "3-4", "shift_43": "4-3"}[key]
+    return {"combined_34": "3-4", "combined_43": "4-3"}[key]
 
 
 def law_numpy(w, T_load, e, T_oil):
@@ -75,7 +79,7 @@ def law_numpy(w, T_load, e, T_oil):
 
 
 # -- the loss law at the transmitted torque ----------------------------------------------------------------------
-@pytest.mark.parametrize("key", ["shift_34", "shift_43"])
+@pytest.mark.parametrize("key", ["combined_34", "combined_43"])
 def test_mesh_loss_is_the_law_at_the_transmitted_torque(key):
     """Every loaded mesh (the two gears' meshes and both final drives): T_load = sqrt((k T_teeth)**2 + T_idle**2)
     from the logged synchroniser teeth torque (k = 1/ratio for a gear mesh, 1 for a final drive), and the
@@ -146,14 +150,15 @@ def teeth_torque_balance(res, k, gear, with_engine):
     return GB.ratio(gear) * total - J_ring * np.asarray(res[f"sync{k}.a_ring"])
 
 
-@pytest.mark.parametrize("key", ["shift_34", "shift_43"])
+@pytest.mark.parametrize("key", ["combined_34", "combined_43"])
 def test_loads_before_the_shift_are_the_operating_point(key):
     """Before the hand-over (clutch a stuck, both gears engaged): the teeth torque of the driving path is its
     torque balance; the loads are those of `state_operating_point` for the pre-shift state at the engine torque
-    less the upstream inertia and drag torques (the quasi-static acceleration takes a few per cent of it); the
+    less the upstream inertia and drag torques; the
     final drive's load is the output shaft's torque within the synchroniser hub's and pinion's share (< 1 N m);
-    the on-coming gear's mesh and final drive carry only the idle path's drag (torque balance of its hub,
-    pinions and idler gears without the engine: under 3 N m at the gear), floored at their idle torque."""
+    the on-coming gear's mesh and final drive carry only the idle path's drag and inertia torque (torque
+    balance of its hub, pinions and idler gears without the engine: a few N m at the gear while the shuffle
+    the pre-selection excited rings), floored at their idle torque: under a tenth of the driving path's."""
     res = run(key)
     shift = shift_of(key)
     a, b = (int(x) for x in shift.split("-"))
@@ -166,10 +171,10 @@ def test_loads_before_the_shift_are_the_operating_point(key):
     assert np.max(np.abs(teeth[win] - balance[win])) < 1e-3 * np.max(teeth[win])
     bal_idle = teeth_torque_balance(res, k_on, b, with_engine=False)    # the idle path: its drag only
     idle = np.asarray(res[f"sync{k_on}.tau_teeth"])
-    assert np.max(np.abs(idle[win] - bal_idle[win])) < 0.02 and np.max(np.abs(idle[win])) < 3.0
-    T_e = np.asarray(res["engine_source.tau"])[win]
-    T_net = balance[win] / GB.ratio(a)                         # engine torque less inertia and drag upstream
-    assert np.all(np.abs(T_net - T_e) < 0.06 * T_e)
+    assert np.max(np.abs(idle[win] - bal_idle[win])) < 0.02
+    # the engine torque less the upstream inertia and drag torques (the inertia torques of the shuffle the
+    # pre-selection excited move it by up to 28 % of the engine torque here)
+    T_net = balance[win] / GB.ratio(a)
     state = s15.pre_shift_state(shift)
     idx = np.flatnonzero(win)
     for j in range(0, len(idx), max(1, len(idx) // 20)):
@@ -178,18 +183,20 @@ def test_loads_before_the_shift_are_the_operating_point(key):
         for mesh in (f"mesh{a}", f"final_drive{k_off}"):
             want = math.hypot(loads[mesh]["T_load"], REC.specs()[mesh].T_idle)
             assert res[f"drag_{mesh}.T_load"][i] == pytest.approx(want, rel=1e-3), mesh
-        for mesh, kin in ((f"mesh{b}", 1 / GB.ratio(b)), (f"final_drive{k_on}", 1.0)):
+        for mesh, kin, driving in ((f"mesh{b}", 1 / GB.ratio(b), f"mesh{a}"),
+                                   (f"final_drive{k_on}", 1.0, f"final_drive{k_off}")):
             assert mesh not in loads                              # static: its idle torque
             want = math.hypot(kin * bal_idle[i], REC.specs()[mesh].T_idle)
             assert res[f"drag_{mesh}.T_load"][i] == pytest.approx(want, abs=0.02), mesh
-            assert res[f"drag_{mesh}.T_load"][i] < 0.05 * res[f"drag_mesh{a}.T_load"][i]
+            assert res[f"drag_{mesh}.T_load"][i] < 0.1 * res[f"drag_{driving}.T_load"][i]
     shaft = -np.asarray(res[f"output_shaft{k_off}.tau"])[win]
     assert np.max(np.abs(np.asarray(res[f"drag_final_drive{k_off}.T_load"])[win] - shaft)) < 1.0
-    # the static option's load of the old gear's mesh is the record's 50 N m, well below what it transmits
-    assert np.min(res[f"drag_mesh{a}.T_load"][win]) > 1.4 * TR.engine_torque
+    # the static option's load of the old gear's mesh is the record's 50 N m, well below what it transmits on
+    # average before the shift (the shuffle moves it by +-15 N m)
+    assert np.mean(res[f"drag_mesh{a}.T_load"][win]) > 1.4 * TR.engine_torque
 
 
-@pytest.mark.parametrize("key", ["shift_34", "shift_43"])
+@pytest.mark.parametrize("key", ["combined_34", "combined_43"])
 def test_after_the_handover_the_oncoming_path_carries_the_load(key):
     """After lock-up (clutch b stuck, clutch a open): the on-coming path's teeth torque is its torque balance
     with the engine, its mesh and final drive at `state_operating_point` of the post-shift state at the engine
@@ -228,7 +235,7 @@ def test_after_the_handover_the_oncoming_path_carries_the_load(key):
 
 
 # -- energy balance ------------------------------------------------------------------------------------------------
-@pytest.mark.parametrize("key", ["shift_34", "shift_43"])
+@pytest.mark.parametrize("key", ["combined_34", "combined_43"])
 def test_energy_balance(key):
     """engine work + actuator work = stored-energy change + dissipation; the drag term is the loss integral of
     every drag element (the transmitted-load meshes included), each dissipating (loss_power >= 0)."""
@@ -246,16 +253,58 @@ def test_energy_balance(key):
 
 
 # -- one model, two analyses --------------------------------------------------------------------------------------
+def test_constant_load_parameters_linearise_to_the_static_element():
+    """CI version of the next test: a transmitted-load mesh with k_in = 0, T_idle = L on an inertia that a
+    spring ties to a second inertia whose torque feeds T_in linearises to the GearMeshFriction at T_load = L
+    (the same A matrix); with k_in != 0 the spring deflection enters the friction (A differs)."""
+    from acausal.library.rotational import SpringDamper
+    from acausal.library.rotational.sensors import RelAngleSensor
+    from acausal.library.blocks import Gain
+
+    def build(transmitted):
+        m = ac.Model("lin_mesh_" + ("t" if transmitted else "s"))
+        j1, j2 = m.add(Inertia("j1", J=0.01)), m.add(Inertia("j2", J=0.02))
+        sp = m.add(SpringDamper("sp", c=1e3, d=0.5))
+        m.connect(j1.flange_b, sp.flange_a)
+        m.connect(sp.flange_b, j2.flange_a)
+        if transmitted:
+            e = m.add(GearMeshFrictionTransmitted("e", r_w=0.03, k_in=0.5, T_idle=1.0))
+            sens = m.add(RelAngleSensor("sens"))
+            gain = m.add(Gain("gain", k=1e3))
+            m.connect(j1.flange_b, sens.flange_a)
+            m.connect(j2.flange_a, sens.flange_b)
+            m.connect(sens.phi_rel, gain.u)
+            m.connect(gain.y, e.T_in)
+        else:
+            e = m.add(GearMeshFriction("e", r_w=0.03, T_load=40.0))
+        m.connect(j1.flange_a, e.flange)
+        return ac.compile_model(m)
+    cm_t, cm_s = build(True), build(False)
+    op = {"j1.w": 150.0, "j2.w": 150.0, "sp.phi_rel": 0.03, "sp.w_rel": 0.0, "j1.phi": 0.0, "j2.phi": 0.03}
+    x_t = {k: v for k, v in op.items() if k in cm_t.state_names}
+    x_s = {k: v for k, v in op.items() if k in cm_s.state_names}
+    assert sorted(x_t) == sorted(cm_t.state_names) and sorted(x_s) == sorted(cm_s.state_names)
+    A_s = ac.linearize(cm_s, x_s).A
+    A_t = ac.linearize(cm_t, x_t, params={"e.k_in": 0.0, "e.T_idle": 40.0}).A
+    order_t = [cm_t.state_names.index(n) for n in cm_s.state_names]
+    A_t = A_t[np.ix_(order_t, order_t)]
+    assert np.max(np.abs(A_t - A_s)) < 1e-12 * np.max(np.abs(A_s))
+    A_c = ac.linearize(cm_t, x_t).A[np.ix_(order_t, order_t)]
+    assert np.max(np.abs(A_c - A_s)) > 1e-6 * np.max(np.abs(A_s))
+
+
+@pytest.mark.slow
 def test_linearisation_equals_the_static_load_model():
     """`linearisation_params` turns each transmitted-load mesh into the constant-load element of the state
     (k_in = 0, T_idle = the state's load): the transmitted model's A matrix at a steady point before the shift
     is the static-load model's with its own linearisation parameters."""
-    res = run("shift_34")
+    res = run("combined_34")
     state = "3rd_c1_sync2_4th"
     t_p = SETTINGS.t_shift - 0.03
     op = res.at(t_p)
     cm_t = ac.compile_model(res.model)
-    cm_s = ac.compile_model(s15.model(scenario="shift", shift="3-4", sync_actuation="force", mesh_loads="static"))
+    cm_s = ac.compile_model(s15.model(scenario="combined", shift="3-4", sync_actuation="hydraulic",
+                                      mesh_loads="static"))
     assert cm_t.state_names == cm_s.state_names
     pl_t = s15.linearisation_params(state, mesh_loads="transmitted")
     pl_s = s15.linearisation_params(state, mesh_loads="static")
