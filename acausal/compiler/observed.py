@@ -86,3 +86,52 @@ def _observed_source(red: ReducedSystem, slots, external, keep, constant, tspecs
         lines.append(f"    out[{n!r}] = {name_of(n)}")
     lines.append("    return out")
     return "\n".join(lines) + "\n", tuple(allnames)
+
+
+def subset_source(source: str, names) -> str:
+    """The source of an `observed` function (as `_observed_source` writes it) cut down to the statements that
+    the variables `names` need: a backward slice of its straight-line body, the kept statements copied as they
+    are (same text, same order), so every value it returns is computed by the same operations on the same
+    operands as in the full function. A statement of another form than `name = expression` or
+    `out[name] = expression` is kept (with everything it reads). Names the function does not produce are
+    left out of its result."""
+    import ast
+    tree = ast.parse(source)
+    fn = tree.body[0]
+    lines = source.splitlines()
+    wanted = set(names)
+
+    def reads(node):
+        return {n.id for n in ast.walk(node) if isinstance(n, ast.Name) and isinstance(n.ctx, ast.Load)}
+
+    def out_key(st):
+        """The name of `out[name] = ...`, else None."""
+        if isinstance(st, ast.Assign) and len(st.targets) == 1 and isinstance(st.targets[0], ast.Subscript):
+            tg = st.targets[0]
+            if isinstance(tg.value, ast.Name) and tg.value.id == "out" and isinstance(tg.slice, ast.Constant):
+                return tg.slice.value
+        return None
+
+    body = fn.body
+    keep = [False] * len(body)
+    needed = set()
+    for i in range(len(body) - 1, -1, -1):
+        st = body[i]
+        key = out_key(st)
+        if key is not None:
+            if key in wanted:
+                keep[i] = True
+                needed |= reads(st.value)
+            continue
+        if isinstance(st, ast.Assign) and all(isinstance(tg, ast.Name) for tg in st.targets):
+            defined = {tg.id for tg in st.targets}
+            if defined & needed:
+                keep[i] = True
+                needed -= defined
+                needed |= reads(st.value)
+            continue
+        keep[i] = True                           # out = {}, return out, anything else: kept as it is
+        needed |= reads(st)
+    head = lines[fn.lineno - 1:body[0].lineno - 1]
+    kept = [ln for i, st in enumerate(body) if keep[i] for ln in lines[st.lineno - 1:st.end_lineno]]
+    return "\n".join(head + kept) + "\n"

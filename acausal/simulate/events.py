@@ -17,8 +17,9 @@ from ..errors import ChatteringError, SimulationError
 from .bdf import BDF
 from .crossings import LazyDense, first_crossing, guard_vector
 from .evaluator import time_event_times
-from .initial import gauss_newton
-from .modes import active_guards, decide, keeps, mode_history, relation_value, rest_candidate
+from .compiled import _ProcessLocal
+from .initial import gauss_newton, observed_subset
+from .modes import active_guards, decide, keeps, mode_history, relation_values, rest_candidate
 from .results import Event
 
 MAX_ITER = 20          # event iterations at one instant
@@ -162,14 +163,16 @@ class _StepCounter:
         return 1.0
 
 
-def _vector_evaluator(full, guards):
+def _vector_evaluator(full, guards, *, slots=None, v0s=None, zeros=None):
     """values(t, x) -> array: the values of `guards` (with attributes `slot`, `v0`, `zero`, as
-    `HybridRunner._guard_functions` makes them) from one call of full(t, x): full[slot] - v0, and `zero`
-    where that is exactly 0 — each guard's own arithmetic, element by element (IEEE subtraction of the same
-    two doubles; a zero offset is not subtracted, which changes no value: v - 0.0 == v)."""
-    slots = np.array([g.slot for g in guards], dtype=np.intp)
-    v0s = np.array([g.v0 for g in guards], dtype=float)
-    zeros = np.array([g.zero for g in guards], dtype=float)
+    `HybridRunner._guard_functions` makes them; or given as the arrays `slots`, `v0s`, `zeros`) from one call of
+    full(t, x): full[slot] - v0, and `zero` where that is exactly 0 — each guard's own arithmetic, element by
+    element (IEEE subtraction of the same two doubles; a zero offset is not subtracted, which changes no
+    value: v - 0.0 == v)."""
+    if guards is not None:
+        slots = np.array([g.slot for g in guards], dtype=np.intp)
+        v0s = np.array([g.v0 for g in guards], dtype=float)
+        zeros = np.array([g.zero for g in guards], dtype=float)
     offset = bool(np.any(v0s != 0.0))
 
     def values(t, x):
@@ -180,9 +183,32 @@ def _vector_evaluator(full, guards):
         if z.any():
             v[z] = zeros[z]
         return v
-    values.size = len(guards)
+    values.size = len(slots)
     values.slots, values.v0s, values.zeros = slots, v0s, zeros
     return values
+
+
+def _same(a, b) -> bool:
+    """np.array_equal for two float arrays: same shape and every element equal (NaN differs from itself)."""
+    return a.shape == b.shape and bool((a == b).all())
+
+
+class _Guard:
+    """One terminal event function of a segment: g(t, x) = full(t, x)[slot] - v0, or `zero` where that is
+    exactly 0 (a guard resting at 0 has not crossed it). `h`, `j`: the component index and guard number, or
+    "rel" and the relation number; `values`, `pos`: the shared evaluator of the segment's guards and the
+    position in it (see `HybridRunner._guard_functions`)."""
+
+    __slots__ = ("_full", "slot", "v0", "zero", "direction", "h", "j", "values", "pos")
+    terminal = True
+
+    def __init__(self, full, slot, v0, zero, direction, h, j, values, pos):
+        self._full, self.slot, self.v0, self.zero, self.direction = full, slot, v0, zero, direction
+        self.h, self.j, self.values, self.pos = h, j, values, pos
+
+    def __call__(self, t, x):
+        v = self._full(t, x)[self.slot] - self.v0
+        return v if v != 0.0 else self.zero
 
 
 class HybridRunner:
@@ -209,7 +235,7 @@ class HybridRunner:
         self.n_rel = num.n_relations
         self.rel_offset = self.n + num.n_guards                     # in the full output vector
         self.rel_slots = list(range(len(num.discrete_names) - self.n_rel, len(num.discrete_names)))
-        self._gscale = [0.0] * self.n_rel          # largest |guard| seen, per relation (its round-off scale)
+        self._gscale = np.zeros(self.n_rel)        # largest |guard| seen, per relation (its round-off scale)
         self.progress = progress
         self.solver_njev = 0       # Jacobian evaluations (analytic or finite differences) and LU factorisations
         self.solver_nlu = 0
@@ -219,17 +245,23 @@ class HybridRunner:
 
     # -- discrete state --------------------------------------------------------------------------------
     def _relations(self, full, d, skip=None):
-        """Relation values from the signs of their guards (see `modes.relation_value`)."""
+        """Relation values from the signs of their guards (`modes.relation_values`, all at once), the largest
+        |guard| seen per relation updated first (the relation `skip` keeps its value and its scale)."""
         num = self.ev.num
         new = d.copy()
-        for k in range(self.n_rel):
-            if k == skip:
-                continue
-            g = full[self.rel_offset + k]
-            self._gscale[k] = max(self._gscale[k], abs(g))
-            slot = self.rel_slots[k]
-            strict = num.relation_strict[k] if self._init else False      # only the start reads it
-            new[slot] = relation_value(g, d[slot], strict, initial=self._init, scale=self._gscale[k])
+        slots = np.asarray(self.rel_slots, dtype=np.intp)
+        g = full[self.rel_offset:self.rel_offset + self.n_rel]
+        a = np.abs(g)
+        scale = np.asarray(self._gscale, dtype=float)
+        grown = np.where(a > scale, a, scale)          # max(scale, |g|) as Python's max takes it (NaN: scale)
+        if skip is not None:
+            grown[skip] = scale[skip]
+        self._gscale = grown
+        strict = num.relation_strict if self._init else False      # only the start reads it
+        vals = relation_values(g, d[slots], strict, initial=self._init, scale=grown)
+        if skip is not None:
+            vals[skip] = d[slots[skip]]
+        new[slots] = vals
         return new
 
     def _decide(self, t, x, d, initial: bool, fired=None):
@@ -344,7 +376,7 @@ class HybridRunner:
                     if not getattr(exc, "unknowns", None):
                         raise
                     visited[new_d.tobytes()] = False    # the next iteration moves on to a candidate
-            if np.array_equal(new_d, d):
+            if _same(new_d, d):
                 return d, x, changes
             toggled.update(k for k, s in enumerate(self.rel_slots) if new_d[s] != d[s])
             d = new_d
@@ -516,7 +548,7 @@ class HybridRunner:
             return x, d
         names = list(targets)
         goal = np.array([targets[n] for n in names])
-        obs = num.observed_function()
+        obs = observed_subset(self.cm, names)
         tm = np.array([self.ev.W[1]])
 
         def g(X):                                  # X: (n_states, n_cols)
@@ -534,8 +566,6 @@ class HybridRunner:
         if expr.is_Number:
             return float(expr)
         Wm = self.ev.work_matrix(np.array([t]), x[None, :], d[:, None], np.array([self.ev.W[1]]))
-        with np.errstate(divide="ignore", invalid="ignore"):
-            obs = self.ev.num.observed_function()(Wm, None)
         # compiled, not substituted: symengine leaves sign(atan2(number, number)) unevaluated, and it
         # evaluates x / |x| as x * |x|^-1, which is not exactly +-1
         memo = self.cm._memo.setdefault("reinit_functions", {})     # expression -> (symbols, function)
@@ -544,6 +574,8 @@ class HybridRunner:
             syms = sorted(expr.free_symbols, key=lambda s_: s_.name)
             fn = memo[expr] = (syms, se.Lambdify(syms or [se.Symbol("_")], [expr], backend="lambda"))
         syms, f = fn
+        with np.errstate(divide="ignore", invalid="ignore"):
+            obs = observed_subset(self.cm, [s_.name for s_ in syms])(Wm, None)
         args = [float(np.asarray(obs[s_.name]).ravel()[0]) for s_ in syms] or [0.0]
         return float(np.asarray(f(args)).ravel()[0])
 
@@ -643,10 +675,11 @@ class HybridRunner:
         x_before = x.copy()
         d_new, x, ch = self._decide(t, x, d, False, fired)
         self._events.extend(ch)
-        if fired is not None and not ch and np.array_equal(x, x_before) and np.array_equal(d_new, d):
+        same_x, same_d = _same(x, x_before), _same(d_new, d)
+        if fired is not None and not ch and same_x and same_d:
             self._check_stall(t, d, fired)
         self._check_chatter(t, ch, fired)
-        if not np.array_equal(d_new, d) or not np.array_equal(x, x_before):
+        if not same_d or not same_x:
             self._record(np.array([t]), x[None, :], d_new, tmid)
         return d_new, x
 
@@ -696,30 +729,73 @@ class HybridRunner:
         X = (X_out[0] if len(X_out) == 1 else np.vstack(X_out)) if X_out else x[None, :]
         D = np.hstack(D_out) if D_out else d[:, None]
         M = np.concatenate(M_out) if M_out else np.array([t0])
+        # a point is dropped when it equals the one before it in time, state, discrete values and (where
+        # conditions on time exist) segment midpoint: the same element-wise comparisons as point by point
         keep = np.ones(len(T), dtype=bool)
-        for i in range(1, len(T)):
-            if T[i] == T[i - 1] and np.array_equal(X[i], X[i - 1]) and np.array_equal(D[:, i], D[:, i - 1]) \
-                    and (M[i] == M[i - 1] or not self._has_time_conditions):
-                keep[i] = False
+        if len(T) > 1:
+            dup = (T[1:] == T[:-1]) & np.all(X[1:] == X[:-1], axis=1) & np.all(D[:, 1:] == D[:, :-1], axis=0)
+            if self._has_time_conditions:
+                dup &= M[1:] == M[:-1]
+            keep[1:] = ~dup
         T, X, D, M = T[keep], X[keep], D[:, keep], M[keep]
         modes = {}
         for h in self.hybrid:
             modes.update(mode_history(h, D, self.cm.numeric.discrete_names))
         return RunOutput(T, X, D, M, self._events, modes, self._nsteps, self._nseg, True, "ok")
 
+    def _guard_plan(self, d):
+        """What the guard functions of a segment in modes `d` are, as data (memoised on the compiled model per
+        mode signature, i.e. per bytes of `d`: modes and relation values): the active mode guards' slots in
+        [x' | guards | relations], their component and guard numbers and the slot range of their component's
+        guards; then every relation's slot, side and direction. Only the offsets (`v0`) depend on the
+        segment's start."""
+        memo = self.cm._memo.get("guard_plans")
+        if memo is None:
+            memo = self.cm._memo["guard_plans"] = _ProcessLocal()
+        key = d.tobytes()
+        plan = memo.get(key)
+        if plan is not None:
+            return plan
+        n, names = self.n, self.ev.num.discrete_names
+        slots, hs, js, groups = [], [], [], []
+        for hi, (h, off) in enumerate(zip(self.hybrid, self.guard_offsets)):
+            ng = len(h.guard_expressions())
+            for j, active in enumerate(active_guards(h, d, names)):
+                if active:
+                    slots.append(n + off + j)
+                    hs.append(hi)
+                    js.append(j)
+                    groups.append((n + off, n + off + ng))
+        n_mode = len(slots)
+        rel_slots = [self.rel_offset + k for k in range(self.n_rel)]
+        true_side = np.array([d[s_] == 1.0 for s_ in self.rel_slots], dtype=bool)   # holds: guard < 0, watch it rise
+        plan = {
+            "n_mode": n_mode, "groups": groups,
+            "slots": np.array(slots + rel_slots, dtype=np.intp),
+            "h": hs + ["rel"] * self.n_rel, "j": js + list(range(self.n_rel)),
+            "zero": np.concatenate([np.full(n_mode, -1e-300), np.where(true_side, -1e-300, 1e-300)]),
+            "direction": np.concatenate([np.ones(n_mode), np.where(true_side, 1.0, -1.0)]),
+            "true_side": true_side,
+        }
+        plan["slot_list"] = plan["slots"].tolist()
+        plan["zero_list"] = plan["zero"].tolist()
+        plan["direction_list"] = plan["direction"].tolist()
+        memo[key] = plan
+        return plan
+
     def _guard_functions(self, d, t0=None, x0=None):
         """The terminal event functions of one segment in modes d: every active mode guard, then every
         relation's guard, each g(t, x) -> float reading one entry of the model's [x' | guards | relations]
         vector (`ev.full`).
 
-        Each function carries what it computes as data: `slot` (its index into that vector), `v0` (the
-        offset subtracted from it), `zero` (what it returns where its value is exactly 0), `direction`,
+        Each function (a `_Guard`) carries what it computes as data: `slot` (its index into that vector), `v0`
+        (the offset subtracted from it), `zero` (what it returns where its value is exactly 0), `direction`,
         `terminal`, and `h`, `j` (the component index and guard number, or "rel" and the relation number).
         All of them share one evaluator `values(t, x)` (attribute `values`, their position in it `pos`):
         one evaluation of the vector gives every guard's value, as each guard alone would compute it
-        (`crossings.guard_vector` uses it). (t0, x0): the segment's start, where the offsets are measured."""
-        funs = []
-        ev, n = self.ev, self.n
+        (`crossings.guard_vector` uses it). (t0, x0): the segment's start, where the offsets are measured.
+        Which guards these are is memoised per mode signature (`_guard_plan`)."""
+        ev = self.ev
         cache = {"t": None, "key": None, "val": None}
         seen: dict = {}                 # t -> [x' | guards]: the last few step ends of this segment
 
@@ -752,55 +828,27 @@ class HybridRunner:
             seen[t] = val
             return val
 
-        start = full(t0, x0) if ((self.n_rel or self.hybrid) and x0 is not None) else None
-        for hi, (h, off) in enumerate(zip(self.hybrid, self.guard_offsets)):
-            for j, active in enumerate(active_guards(h, d, self.ev.num.discrete_names)):
-                if not active:
-                    continue
-                k = n + off + j
-                # a guard that starts the segment a round-off above 0 (a stuck element held at exactly its
-                # capacity) is measured from there: it fires when it keeps rising, not never
-                v0 = 0.0
-                if start is not None and start[k] > 0.0:
-                    ng = len(h.guard_expressions())
-                    if start[k] <= 1e-9 * max(1.0, float(np.max(np.abs(start[n + off:n + off + ng])))):
-                        v0 = float(start[k])
-
-                def g(t, x, k=k, v0=v0):
-                    v = full(t, x)[k] - v0
-                    return v if v != 0.0 else -1e-300      # a guard resting at 0 has not risen through it
-                g.terminal = True
-                g.direction = 1.0
-                g.slot, g.v0, g.zero = k, v0, -1e-300
-                g.h, g.j = hi, j
-                funs.append(g)
-        for k in range(self.n_rel):
-            slot = self.rel_slots[k]
-            kk = self.rel_offset + k
-            true_side = d[slot] == 1.0          # relation holds: guard < 0 (or <= 0); watch it rise
+        plan = self._guard_plan(d)
+        slots, n_mode = plan["slots"], plan["n_mode"]
+        v0s = np.zeros(len(slots))
+        if (self.n_rel or self.hybrid) and x0 is not None:
+            start = full(t0, x0)
+            sv = start[slots]
+            # a mode guard that starts the segment a round-off above 0 (a stuck element held at exactly its
+            # capacity) is measured from there: it fires when it keeps rising, not never
+            for i in np.flatnonzero(sv[:n_mode] > 0.0):
+                a, b = plan["groups"][i]
+                if sv[i] <= 1e-9 * max(1.0, float(np.max(np.abs(start[a:b])))):
+                    v0s[i] = sv[i]
             # A relation toggled at its crossing can start the segment a round-off away on the side it just
             # left. Measured from that start value, a guard that keeps moving the wrong way crosses at once
             # (so a sliding mode shows up as chattering instead of passing unnoticed).
-            v0 = 0.0
-            if start is not None:
-                s0 = start[kk]
-                if (true_side and s0 > 0.0) or (not true_side and s0 < 0.0):
-                    v0 = float(s0)
-
-            def g(t, x, kk=kk, up=true_side, v0=v0):
-                v = full(t, x)[kk] - v0
-                if v == 0.0:
-                    return -1e-300 if up else 1e-300
-                return v
-            g.terminal = True
-            g.direction = 1.0 if true_side else -1.0
-            g.slot, g.v0, g.zero = kk, v0, (-1e-300 if true_side else 1e-300)
-            g.h, g.j = "rel", k
-            funs.append(g)
-        values = _vector_evaluator(full, funs)
-        for i, g in enumerate(funs):
-            g.values, g.pos = values, i
-        return funs
+            s0 = sv[n_mode:]
+            ts = plan["true_side"]
+            v0s[n_mode:] = np.where((ts & (s0 > 0.0)) | (~ts & (s0 < 0.0)), s0, 0.0)
+        values = _vector_evaluator(full, None, slots=slots, v0s=v0s, zeros=plan["zero"])
+        return [_Guard(full, k, v0, z, dr, h, j, values, i) for i, (k, v0, z, dr, h, j) in enumerate(zip(
+            plan["slot_list"], v0s.tolist(), plan["zero_list"], plan["direction_list"], plan["h"], plan["j"]))]
 
     def _draw_progress(self, t, t0, t1):
         frac = (t - t0) / (t1 - t0) if t1 > t0 else 1.0

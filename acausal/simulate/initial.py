@@ -14,7 +14,27 @@ import numpy as np
 
 from ..errors import ModelError
 from ..compiler.ir import Assign, LinearBlock
+from ..compiler.observed import subset_source
+from .compiled import _ProcessLocal
 from .evaluator import blocks_fn
+
+
+def observed_subset(cm, names):
+    """observed(W, numeric_blocks=None) -> dict of the variables `names` only: the generated observed-variables
+    function cut down to the statements these need (`compiler.observed.subset_source`: the same statements, so
+    the same values as the full function gives for them, at a cost that grows with what they depend on, not
+    with the model). Memoised on the compiled model per set of names."""
+    memo = cm._memo.get("observed_subsets")
+    if memo is None:
+        memo = cm._memo["observed_subsets"] = _ProcessLocal()
+    key = frozenset(names)
+    fn = memo.get(key)
+    if fn is None:
+        num = cm.numeric
+        ns = {"np": np}
+        exec(compile(subset_source(num.obs_source, key), f"<acausal observed {num.name} (subset)>", "exec"), ns)
+        fn = memo[key] = ns["observed"]
+    return fn
 
 
 def gauss_newton(g, x, goal, *, max_iter: int, tol: float, weights=None, step_tol: float | None = None):
@@ -145,7 +165,7 @@ def initial_state(cm, ev, x0: dict | None, t0: float) -> np.ndarray:
     # only the states the targets depend on can move (the least-change step is zero for the others), so
     # the Jacobian has one column per such state, not one per state of the model
     free = [i for i, n in enumerate(num.state_names) if n not in direct and (deps is None or n in deps)]
-    obs = num.observed_function()
+    obs = observed_subset(cm, names)
     goal = np.array([targets[n] for n in names])
 
     seen = {}                       # residuals at the points already evaluated (column 0 of each call)
@@ -162,8 +182,7 @@ def initial_state(cm, ev, x0: dict | None, t0: float) -> np.ndarray:
         return G
 
     def residual(xf):
-        """g at one point, from an earlier evaluation there if there was one (the generated observed
-        function over every variable is the cost of this routine)."""
+        """g at one point, from an earlier evaluation there if there was one."""
         r = seen.get(np.asarray(xf, dtype=float).tobytes())
         return r if r is not None else g(np.asarray(xf, dtype=float)[:, None])[:, 0]
 

@@ -126,6 +126,19 @@ def relation_value(g: float, current: float, strict: bool, *, initial: bool, sca
     return current
 
 
+def relation_values(g, current, strict, *, initial: bool, scale) -> np.ndarray:
+    """`relation_value` for arrays of relations at once (g, current, strict and scale element by element): the
+    same comparisons in the same order, so the same values, including for a guard that is not a number (it
+    keeps the current value away from the start; at the start it decides as an exact zero does)."""
+    g = np.asarray(g, dtype=float)
+    current = np.asarray(current, dtype=float)
+    if initial:
+        tie = np.where(np.asarray(strict, dtype=bool), 0.0, 1.0)
+        return np.where(g < 0, 1.0, np.where(g > 0, 0.0, tie))
+    return np.where(np.abs(g) <= 1e-12 * np.asarray(scale, dtype=float), current,
+                    np.where(g < 0, 1.0, np.where(g > 0, 0.0, current)))
+
+
 def settle_relations(num, W):
     """Relations on continuous variables take their values at the point in `W` (as at a start): evaluate,
     set the relation slots from the guard signs, until they hold. Returns the last evaluation [x' | guards]."""
