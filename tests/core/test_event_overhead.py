@@ -1,0 +1,270 @@
+"""The event loop's work outside the integrator (issue 17) is cut without changing an answer:
+
+* initial values and re-initialisations evaluate a slice of the generated observed-variables function (the
+  statements their targets need, `compiler.observed.subset_source`) instead of the whole function: the slice
+  gives the full function's values bit for bit (random work matrices, by-hand sources with reassigned
+  temporaries), and `initial_state` and whole runs with re-initialisations of non-state variables are
+  bit-identical to the same runs on the full function;
+* the guard functions of a segment come from a plan memoised per mode signature (`HybridRunner._guard_plan`):
+  at every segment of a run, memoised or not, they are the guards the per-guard construction of the earlier
+  event loop gives (written out here), with the same offsets and the same values;
+* relation values are decided on arrays (`modes.relation_values`): the same values as the scalar rule
+  `modes.relation_value` element by element, including zeros of either sign, round-off-sized guards and NaN.
+"""
+
+from __future__ import annotations
+
+import importlib
+import itertools
+
+import numpy as np
+import pytest
+
+import acausal as ac
+from acausal.cli import simulate_kwargs
+from acausal.compiler.observed import subset_source
+from acausal.simulate.events import HybridRunner
+from acausal.simulate.modes import active_guards, relation_value, relation_values
+import b4
+
+initial_mod = importlib.import_module("acausal.simulate.initial")
+events_mod = importlib.import_module("acausal.simulate.events")
+
+
+def _bundled(name):
+    mod = importlib.import_module("acausal.models." + name)
+    opts = simulate_kwargs(mod)
+    t_end = opts.pop("t_end")
+    return ac.compile_model(mod.model()), t_end, opts
+
+
+def _exec(source):
+    ns = {"np": np}
+    exec(compile(source, "<test observed>", "exec"), ns)
+    return ns["observed"]
+
+
+# -- the observed slice -----------------------------------------------------------------------------------
+
+HAND = """def observed(W, numeric_blocks=None):
+    out = {}
+    v0 = W[0]
+    v1 = W[1]
+    _z = v0 + 1.0
+    va = _z * 2.0
+    _z = v1 - 1.0
+    vb = _z * 3.0
+    vc = va + vb
+    _z = numeric_blocks(('p', 'q'))
+    vp = _z[0]
+    vq = _z[1]
+    out['t'] = v0
+    out['a'] = va
+    out['b'] = vb
+    out['c'] = vc
+    out['p'] = vp
+    out['q'] = vq
+    return out
+"""
+
+
+def test_slice_by_hand_keeps_the_definition_each_use_reads():
+    """A temporary assigned three times: each kept use reads the assignment before it, and only that one."""
+    a = subset_source(HAND, ["a"])
+    assert "_z = v0 + 1.0" in a and "v1 - 1.0" not in a and "numeric_blocks(" not in a
+    assert "out['a'] = va" in a and "out['b']" not in a
+    b = subset_source(HAND, ["b"])
+    assert "v1 - 1.0" in b and "v0 + 1.0" not in b and "v0 = W[0]" not in b
+    q = subset_source(HAND, ["q"])
+    assert "numeric_blocks(('p', 'q'))" in q and "vp = _z[0]" not in q and "v1 - 1.0" not in q
+    W = np.array([[0.5, 2.0], [3.0, -1.0]])
+    blocks = lambda names: [np.array([7.0, 8.0]), np.array([9.0, 10.0])]     # noqa: E731
+    full = _exec(HAND)(W, blocks)
+    for names in (["a"], ["b"], ["c"], ["q"], ["a", "q"], ["t", "c", "p"]):
+        got = _exec(subset_source(HAND, names))(W, blocks)
+        assert set(got) == set(names)
+        for n in names:
+            assert np.array_equal(got[n], full[n]), (names, n)
+    assert set(_exec(subset_source(HAND, ["a", "not_a_variable"]))(W, blocks)) == {"a"}
+    # by hand: a = 2 (t + 1), b = 3 (W[1] - 1), c = a + b
+    assert np.array_equal(full["c"], 2.0 * (W[0] + 1.0) + 3.0 * (W[1] - 1.0))
+
+
+@pytest.mark.parametrize("name", ["dct_shift", "msl.coupled_clutches", "b4"])
+def test_slice_gives_the_full_functions_values(name):
+    """Random subsets of the variables of a model, on the work matrix of a real run: the slice's values are
+    the full function's, bit for bit, and the slice of a few variables is a small part of the source."""
+    if name == "b4":
+        cm, t_end, opts = b4.stick_slip(), 1.0, dict(x0=b4.X0, rtol=1e-6, atol=1e-8)
+    else:
+        cm, t_end, opts = _bundled(name)
+    res = ac.simulate(cm, t_end, **opts)
+    W = res._W
+    num = cm.numeric
+    full = num.observed_function()(W, None)
+    names = list(num.obs_names)
+    rng = np.random.default_rng(17)
+    for size in (1, 2, 5, 20):
+        pick = list(rng.choice(names, size=min(size, len(names)), replace=False))
+        src = subset_source(num.obs_source, pick)
+        got = _exec(src)(W, None)
+        assert set(got) == set(pick)
+        for n in pick:
+            assert np.array_equal(np.broadcast_to(got[n], np.shape(full[n])), full[n]), n
+        if size <= 2:
+            assert len(src.splitlines()) < len(num.obs_source.splitlines()) / 2
+    # every variable at once: the slice is the whole function
+    got = _exec(subset_source(num.obs_source, names))(W, None)
+    assert list(got) == list(full)
+    assert all(np.array_equal(got[n], full[n]) for n in names)
+
+
+def _full_observed(monkeypatch):
+    """Make initial values and re-initialisations use the full observed function (the earlier path); count
+    the calls that go through it."""
+    calls = {"n": 0}
+
+    def full(cm, names):
+        calls["n"] += 1
+        return cm.numeric.observed_function()
+    monkeypatch.setattr(initial_mod, "observed_subset", full)
+    monkeypatch.setattr(events_mod, "observed_subset", full)
+    return calls
+
+
+@pytest.mark.parametrize("name", ["b4", "dct_shift", "msl.coupled_clutches", "dct_shift_control"])
+def test_initial_state_equals_the_full_function_path(monkeypatch, name):
+    if name == "b4":
+        cm, x0 = b4.stick_slip(), b4.X0
+    else:
+        cm, _, opts = _bundled(name)
+        x0 = opts["x0"]
+    num = cm.numeric
+    from acausal.simulate.evaluator import RhsEvaluator, input_functions, parameter_vector
+    p = parameter_vector(cm, None)
+    d0 = np.concatenate([np.array(cm.runtime.discrete_start, dtype=float), np.zeros(num.n_relations)])
+
+    def solve():
+        ev = RhsEvaluator(cm, p, input_functions(cm, None), d0)
+        with np.errstate(all="ignore"):
+            return initial_mod.initial_state(cm, ev, x0, 0.0)
+    assert any(k not in num.state_names for k in x0)          # a target that is not a state: solved for
+    sliced = solve()
+    with monkeypatch.context() as mp:
+        calls = _full_observed(mp)
+        reference = solve()
+        assert calls["n"] >= 1
+    assert np.array_equal(sliced, reference)
+    assert not np.array_equal(sliced, np.array(cm.runtime.state_start, dtype=float))
+
+
+def test_runs_with_reinitialisations_equal_the_full_function_path(monkeypatch):
+    """dct_shift re-initialises variables that are not states at its clutch transitions (Gauss-Newton on the
+    observed equations at the event): the whole run is bit-identical on the full function."""
+    cm, t_end, opts = _bundled("dct_shift")
+    sliced = ac.simulate(cm, t_end, **opts)
+    reinit_targets = []
+    original = HybridRunner._reinit
+
+    def recording(self, t, x, d, reinits):
+        reinit_targets.extend(n for n in reinits if n not in self.ev.num.state_names)
+        return original(self, t, x, d, reinits)
+    with monkeypatch.context() as mp:
+        calls = _full_observed(mp)
+        mp.setattr(HybridRunner, "_reinit", recording)
+        reference = ac.simulate(cm, t_end, **opts)
+    assert reinit_targets and calls["n"] >= 2            # the start and at least one re-initialisation
+    assert np.array_equal(sliced.t, reference.t) and np.array_equal(sliced.x, reference.x)
+    assert [(e.t, e.component, e.from_mode, e.to_mode, e.guard) for e in sliced.events] == \
+        [(e.t, e.component, e.from_mode, e.to_mode, e.guard) for e in reference.events]
+    for k in sliced.modes:
+        assert np.array_equal(sliced.modes[k], reference.modes[k])
+
+
+# -- memoised guard plans ---------------------------------------------------------------------------------
+
+def _reference_guards(runner, d, t0, x0):
+    """The guards of a segment as the event loop built them one by one before the plans were memoised:
+    (slot, v0, zero, direction, h, j) per active mode guard, then per relation."""
+    ev, n = runner.ev, runner.n
+    names = ev.num.discrete_names
+    start = ev.full(t0, x0)
+    out = []
+    for hi, (h, off) in enumerate(zip(runner.hybrid, runner.guard_offsets)):
+        ng = len(h.guard_expressions())
+        for j, active in enumerate(active_guards(h, d, names)):
+            if not active:
+                continue
+            k = n + off + j
+            v0 = 0.0
+            if start[k] > 0.0 and start[k] <= 1e-9 * max(1.0, float(np.max(np.abs(start[n + off:n + off + ng])))):
+                v0 = float(start[k])
+            out.append((k, v0, -1e-300, 1.0, hi, j))
+    for k in range(runner.n_rel):
+        kk = runner.rel_offset + k
+        true_side = d[runner.rel_slots[k]] == 1.0
+        s0 = start[kk]
+        v0 = float(s0) if (true_side and s0 > 0.0) or (not true_side and s0 < 0.0) else 0.0
+        out.append((kk, v0, -1e-300 if true_side else 1e-300, 1.0 if true_side else -1.0, "rel", k))
+    return out, start
+
+
+@pytest.mark.parametrize("name", ["dct_shift", "msl.coupled_clutches", "synchroniser_actuation"])
+def test_memoised_guards_equal_freshly_built_ones(monkeypatch, name):
+    cm, t_end, opts = _bundled(name)
+    original = HybridRunner._guard_functions
+    stats = {"segments": 0, "hits": 0, "offsets": 0}
+
+    def checked(self, d, t0=None, x0=None):
+        hit = d.tobytes() in cm._memo.get("guard_plans", {})
+        funs = original(self, d, t0, x0)
+        memo = cm._memo.pop("guard_plans")
+        fresh = original(self, d, t0, x0)                 # built from scratch, the memo set aside
+        cm._memo["guard_plans"] = memo
+        ref, start = _reference_guards(self, d, t0, x0)
+        for gs in (funs, fresh):
+            assert [(g.slot, g.v0, g.zero, g.direction, g.h, g.j) for g in gs] == ref
+            assert all(g.terminal for g in gs)
+            # the values: each guard alone and the shared vector, at the start and at a point beside it
+            x1 = x0 * (1.0 + 1e-3) + 1e-6
+            for t, x in ((t0, x0), (t0 + 1e-4, x1)):
+                f = self.ev.full(t, x)
+                one = [f[k] - v0 for k, v0, *_ in ref]
+                one = [v if v != 0.0 else z for v, (_, _, z, *_) in zip(one, ref)]
+                assert [g(t, x) for g in gs] == one
+                assert np.array_equal(gs[0].values(t, x), np.array(one))
+        stats["segments"] += 1
+        stats["hits"] += hit
+        stats["offsets"] += sum(r[1] != 0.0 for r in ref)
+        return funs
+    cm._memo.pop("guard_plans", None)
+    with monkeypatch.context() as mp:
+        mp.setattr(HybridRunner, "_guard_functions", checked)
+        first = ac.simulate(cm, t_end, **opts)
+        second = ac.simulate(cm, t_end, **opts)             # every plan from the memo
+    assert stats["segments"] == first.stats["n_segments"] + second.stats["n_segments"]
+    assert stats["hits"] >= second.stats["n_segments"]
+    assert np.array_equal(first.x, second.x)
+    if name == "dct_shift":
+        assert stats["offsets"] > 0              # segments that start a round-off off a switching surface
+
+
+# -- relation values on arrays ----------------------------------------------------------------------------
+
+def test_relation_values_equal_the_scalar_rule():
+    gs = [-1.0, -1e-13, -5e-324, -0.0, 0.0, 5e-324, 1e-13, 1.0, np.inf, -np.inf, np.nan]
+    cases = list(itertools.product(gs, [0.0, 1.0], [False, True], [0.0, 1.0, 10.0, np.inf]))
+    g = np.array([c[0] for c in cases])
+    cur = np.array([c[1] for c in cases])
+    strict = np.array([c[2] for c in cases])
+    scale = np.array([c[3] for c in cases])
+    for initial in (False, True):
+        got = relation_values(g, cur, strict, initial=initial, scale=scale)
+        want = [relation_value(a, c, s, initial=initial, scale=sc) for a, c, s, sc in cases]
+        assert got.tolist() == want, initial
+    # by hand: away from the start a guard within 1e-12 of its scale keeps the value; at the start < is
+    # false and <= true at an exact zero
+    assert relation_values(np.array([1e-13, -1e-13]), np.array([1.0, 0.0]), [False, False], initial=False,
+                           scale=np.array([1.0, 1.0])).tolist() == [1.0, 0.0]
+    assert relation_values(np.array([0.0, 0.0]), np.array([1.0, 1.0]), [True, False], initial=True,
+                           scale=np.zeros(2)).tolist() == [0.0, 1.0]
