@@ -13,6 +13,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from ..compiler.stages import LinearStage
 from ..errors import ChatteringError, SimulationError
 from .bdf import BDF
 from .crossings import LazyDense, first_crossing, guard_vector
@@ -240,6 +241,8 @@ class HybridRunner:
         self.solver_njev = 0       # Jacobian evaluations (analytic or finite differences) and LU factorisations
         self.solver_nlu = 0
         self._has_time_conditions = bool(cm.numeric.time_events or cm.runtime.time_events)
+        self._settled = None             # the event iteration's last evaluation, where it is still valid
+        self._direct_stages = all(isinstance(s_, LinearStage) for s_ in num.stages)
         nom = np.asarray(cm.runtime.state_nominal, dtype=float)
         self.scale = np.where(nom > 0, nom, 1.0)
 
@@ -281,7 +284,9 @@ class HybridRunner:
             return d, x, changes
         names = list(self.ev.num.discrete_names)
         self.ev.set_discrete(d)
-        guards = self.ev.full(t, x)[self.n:]
+        # the iteration's last evaluation is at this (t, x) in these modes (`_iterate` keeps it only then)
+        full = self._settled if self._settled is not None else self.ev.full(t, x)
+        guards = full[self.n:]
         cand, offered = d.copy(), []
         for h, off in zip(self.hybrid, self.guard_offsets):
             k = names.index(h.mode_var)
@@ -338,6 +343,7 @@ class HybridRunner:
         names = list(self.ev.num.discrete_names)
         x = x.copy()
         self._init = initial
+        self._settled = None
         skip = None
         toggled = set()                  # relations that changed during the iteration (for the error message)
         moved = set()                    # components whose mode changed in this iteration
@@ -377,6 +383,10 @@ class HybridRunner:
                         raise
                     visited[new_d.tobytes()] = False    # the next iteration moves on to a candidate
             if _same(new_d, d):
+                # the evaluation of this last iteration is the one at (t, x) in modes d where nothing was
+                # re-initialised and the stages are direct solves (a Newton block starts from the last
+                # solution, so another evaluation could differ by its tolerance)
+                self._settled = full if not reinits and getattr(self, "_direct_stages", False) else None
                 return d, x, changes
             toggled.update(k for k, s in enumerate(self.rel_slots) if new_d[s] != d[s])
             d = new_d

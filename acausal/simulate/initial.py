@@ -175,7 +175,10 @@ def initial_state(cm, ev, x0: dict | None, t0: float) -> np.ndarray:
         X[free] = xf_cols
         Wm = ev.work_matrix(np.full(xf_cols.shape[1], t0), X.T, None, np.full(xf_cols.shape[1], ev.W[1]))
         o = obs(Wm, blocks_fn(ev, Wm))
-        G = np.array([np.broadcast_to(o[n], (xf_cols.shape[1],)) for n in names]) - goal[:, None]
+        G = np.empty((len(names), xf_cols.shape[1]))
+        for i, n in enumerate(names):
+            G[i] = o[n]                           # a value that does not depend on the states: broadcast
+        G -= goal[:, None]
         if len(seen) > 8:
             seen.clear()
         seen[xf_cols[:, 0].tobytes()] = G[:, 0].copy()
