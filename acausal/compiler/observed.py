@@ -4,6 +4,9 @@ from the work matrix, following the BLT assignments one by one, vectorised over 
 
 from __future__ import annotations
 
+import ast
+import re
+
 from .backends import NumpyPrinter, _Names
 from .ir import Assign, LinearBlock, ReducedSystem
 from .relations import _REL, segment_time
@@ -88,14 +91,77 @@ def _observed_source(red: ReducedSystem, slots, external, keep, constant, tspecs
     return "\n".join(lines) + "\n", tuple(allnames)
 
 
-def subset_source(source: str, names) -> str:
+
+_ASSIGN = re.compile(r"    ([A-Za-z_]\w*) = (.*)$")
+_OUT = re.compile(r"    out\[(.+)\] = ([A-Za-z_]\w*)$")
+_IDENT = re.compile(r"[A-Za-z_]\w*")
+
+
+def statement_table(source: str):
+    """The statements of an `observed` source as `_observed_source` writes them, one per line: (lines, rows)
+    with rows [(kind, name, reads)] per body line: kind "out" (`out[name] = v`, name its key), "assign"
+    (`name = expression`) or "keep" (`out = {}`, `return out`); reads: the identifiers the line reads (an
+    over-approximation: attribute names and words in string constants too, which no statement defines).
+    None when a line has another form (the slice then parses the source, `subset_source`)."""
+    lines = source.splitlines()
+    if not lines or not lines[0].startswith("def observed("):
+        return None
+    rows = []
+    for ln in lines[1:]:
+        m = _OUT.match(ln)
+        if m is not None:
+            try:
+                key = ast.literal_eval(m.group(1))
+            except (ValueError, SyntaxError):
+                return None
+            rows.append(("out", key, {m.group(2)}))
+            continue
+        m = _ASSIGN.match(ln)
+        if m is not None and m.group(1) != "out":
+            rows.append(("assign", m.group(1), set(_IDENT.findall(m.group(2)))))
+        elif ln in ("    out = {}", "    return out"):
+            rows.append(("keep", None, set()))
+        else:
+            return None
+    return lines, rows
+
+
+def subset_source(source: str, names, table=None) -> str:
     """The source of an `observed` function (as `_observed_source` writes it) cut down to the statements that
     the variables `names` need: a backward slice of its straight-line body, the kept statements copied as they
     are (same text, same order), so every value it returns is computed by the same operations on the same
-    operands as in the full function. A statement of another form than `name = expression` or
-    `out[name] = expression` is kept (with everything it reads). Names the function does not produce are
-    left out of its result."""
-    import ast
+    operands as in the full function. Names the function does not produce are left out of its result.
+
+    `table`: the source's `statement_table` (computed here when not given; the slice of a source with a
+    statement of another form parses it with `ast`, slower, and keeps such statements with everything they
+    read)."""
+    if table is None:
+        table = statement_table(source)
+    if table is None:
+        return _subset_source_ast(source, names)
+    lines, rows = table
+    wanted = set(names)
+    keep = [False] * len(rows)
+    needed = set()
+    for i in range(len(rows) - 1, -1, -1):
+        kind, name, reads = rows[i]
+        if kind == "out":
+            if name in wanted:
+                keep[i] = True
+                needed |= reads
+        elif kind == "assign":
+            if name in needed:
+                keep[i] = True
+                needed.discard(name)
+                needed |= reads
+        else:
+            keep[i] = True
+    return "\n".join([lines[0]] + [lines[i + 1] for i in range(len(rows)) if keep[i]]) + "\n"
+
+
+def _subset_source_ast(source: str, names) -> str:
+    """`subset_source` for any straight-line source, by its syntax tree: a statement of another form than
+    `name = expression` or `out[name] = expression` is kept (with everything it reads)."""
     tree = ast.parse(source)
     fn = tree.body[0]
     lines = source.splitlines()

@@ -14,7 +14,7 @@ import numpy as np
 
 from ..errors import ModelError
 from ..compiler.ir import Assign, LinearBlock
-from ..compiler.observed import subset_source
+from ..compiler.observed import statement_table, subset_source
 from .compiled import _ProcessLocal
 from .evaluator import blocks_fn
 
@@ -31,8 +31,11 @@ def observed_subset(cm, names):
     fn = memo.get(key)
     if fn is None:
         num = cm.numeric
+        if "table" not in memo:
+            memo["table"] = statement_table(num.obs_source)         # once per model: the lines, read once
         ns = {"np": np}
-        exec(compile(subset_source(num.obs_source, key), f"<acausal observed {num.name} (subset)>", "exec"), ns)
+        src = subset_source(num.obs_source, key, memo["table"])
+        exec(compile(src, f"<acausal observed {num.name} (subset)>", "exec"), ns)
         fn = memo[key] = ns["observed"]
     return fn
 

@@ -22,7 +22,7 @@ import pytest
 
 import acausal as ac
 from acausal.cli import simulate_kwargs
-from acausal.compiler.observed import subset_source
+from acausal.compiler.observed import _subset_source_ast, statement_table, subset_source
 from acausal.simulate.events import HybridRunner
 from acausal.simulate.modes import active_guards, relation_value, relation_values
 import b4
@@ -90,6 +90,19 @@ def test_slice_by_hand_keeps_the_definition_each_use_reads():
     assert np.array_equal(full["c"], 2.0 * (W[0] + 1.0) + 3.0 * (W[1] - 1.0))
 
 
+def test_slice_of_a_statement_over_several_lines_parses_the_source():
+    """A source with a statement written over two lines is not read line by line (no table): the slice
+    then comes from its syntax tree, with the same result as for the same statement on one line."""
+    split = HAND.replace("    vc = va + vb\n", "    vc = (va +\n          vb)\n")
+    assert statement_table(HAND) is not None and statement_table(split) is None
+    W = np.array([[0.5, 2.0], [3.0, -1.0]])
+    for names in (["c"], ["a"], ["b", "t"]):
+        one, two = _exec(subset_source(HAND, names))(W), _exec(subset_source(split, names))(W)
+        assert one.keys() == two.keys() == set(names)
+        assert all(np.array_equal(one[n], two[n]) for n in names)
+    assert "vb)" in subset_source(split, ["c"]) and "vb)" not in subset_source(split, ["a"])
+
+
 @pytest.mark.parametrize("name", ["dct_shift", "msl.coupled_clutches", "b4"])
 def test_slice_gives_the_full_functions_values(name):
     """Random subsets of the variables of a model, on the work matrix of a real run: the slice's values are
@@ -113,6 +126,7 @@ def test_slice_gives_the_full_functions_values(name):
             assert np.array_equal(np.broadcast_to(got[n], np.shape(full[n])), full[n]), n
         if size <= 2:
             assert len(src.splitlines()) < len(num.obs_source.splitlines()) / 2
+        assert src == _subset_source_ast(num.obs_source, pick)       # line by line = by the syntax tree
     # every variable at once: the slice is the whole function
     got = _exec(subset_source(num.obs_source, names))(W, None)
     assert list(got) == list(full)
