@@ -24,12 +24,16 @@ rtol = 1e-6, atol = 1e-8 everywhere they can be set. Every figure is the median 
 processes (this script runs itself with --child): build = import of the tool + model construction +
 compilation (acausal: `compile_model` with a fresh cache directory; CasADi: the SX graph and the CVODES
 integrator), sim = the first integration in the process ("sim1"; for acausal it includes building the
-CasADi graph of the compiled path) and a second one ("sim2", warm). Ratios are acausal / CasADi (B1) and
-acausal / numpy (B4). At the end the real-time factor (simulated time / warm wall time) of every bundled
-model (`acausal.models.*` RUN settings) with the default method and with method="compiled".
+CasADi graph of the compiled path) and a second one ("sim2", warm); B4 also "best", the least wall time of
+`BEST_OF` further warm calls in the process (the figure least disturbed by other jobs on the machine).
+Ratios are acausal / CasADi (B1) and acausal / numpy (B4). At the end the real-time factor (simulated time /
+warm wall time) of every bundled model (`acausal.models.*` RUN settings) with the default method and with
+method="compiled": of the second call in the process, and of the best of up to `BEST_OF` further warm calls
+(as many as fit in about 2 s).
 
 ``--quick``: one process per figure, N = 10 and 100 only, B4, no bundled models. ``--model-repeat``:
-processes per bundled-model figure (default 1). The full run takes about 10 min on 2 cores.
+processes per bundled-model figure (default 1). ``--only NAME ...``: the bundled models to time. The full
+run takes about 10 min on 2 cores.
 """
 
 from __future__ import annotations
@@ -55,6 +59,7 @@ RTOL, ATOL = 1e-6, 1e-8
 J, C, D, AMP, FREQ = 0.01, 1e4, 1.0, 10.0, 5.0
 B4_W_END = 70.178203
 B4_SWITCHES = (0.58725, 0.61077, 0.74183, 0.79075, 0.81722, 0.92744)
+BEST_OF = 10            # warm calls per process for the "best" figures (B4, bundled models)
 
 
 # -- B1 -----------------------------------------------------------------------------------------------
@@ -194,8 +199,10 @@ def b4_acausal(method):
     t0 = time.perf_counter()
     res = ac.simulate(cm, 1.0, **kw)
     sim2 = time.perf_counter() - t0
+    best = _best_of(lambda: ac.simulate(cm, 1.0, **kw))
     switches = sorted({round(float(e.t), 9) for e in res.events if e.component == "clutch" and e.t > 0})
-    return {"build": build, "sim1": sim1, "sim2": sim2, "w1": float(res["j1.w"][-1]), "w2": float(res["j2.w"][-1]),
+    return {"build": build, "sim1": sim1, "sim2": sim2, "best": best, "w1": float(res["j1.w"][-1]),
+            "w2": float(res["j2.w"][-1]),
             "switches": switches, "method": res.stats["method"] if method is not _scipy_rk45() else "solve_ivp RK45"}
 
 
@@ -268,7 +275,19 @@ def b4_numpy():
     t0 = time.perf_counter()
     y, switches = _b4_numpy_run()
     sim2 = time.perf_counter() - t0
-    return {"build": build, "sim1": sim1, "sim2": sim2, "w1": y[0], "w2": y[1], "switches": switches}
+    best = _best_of(_b4_numpy_run)
+    return {"build": build, "sim1": sim1, "sim2": sim2, "best": best, "w1": y[0], "w2": y[1], "switches": switches}
+
+
+def _best_of(run, k=None):
+    """The least wall time of `k` further warm calls of run() (default `BEST_OF`): the figure least disturbed by
+    whatever else the machine is doing."""
+    best = math.inf
+    for _ in range(BEST_OF if k is None else k):
+        t0 = time.perf_counter()
+        run()
+        best = min(best, time.perf_counter() - t0)
+    return best
 
 
 # -- bundled models -------------------------------------------------------------------------------------
@@ -306,7 +325,9 @@ def model_rtf(modname, method):
     t0 = time.perf_counter()
     res = ac.simulate(cm, t_end, **opts)
     wall = time.perf_counter() - t0
-    return {"rtf": (t_end - opts.get("t_start", 0.0)) / wall, "wall": wall, "method": res.stats["method"],
+    span = t_end - opts.get("t_start", 0.0)
+    best = _best_of(lambda: ac.simulate(cm, t_end, **opts), max(1, min(BEST_OF, int(2.0 / max(wall, 1e-3)))))
+    return {"rtf": span / wall, "wall": wall, "rtf_best": span / min(best, wall), "method": res.stats["method"],
             "fallback": res.stats.get("compiled_fallback")}
 
 
@@ -344,7 +365,7 @@ def run_child(args, timeout=1200):
 
 def median_of(args, repeat):
     runs = [run_child(args) for _ in range(repeat)]
-    keys = ("build", "sim1", "sim2", "rtf", "wall")
+    keys = ("build", "sim1", "sim2", "best", "rtf", "wall", "rtf_best")
     med = {k: statistics.median([r[k] for r in runs])
            for k in keys if k in runs[0]}
     return {**runs[-1], **med}
@@ -363,6 +384,7 @@ def main(argv=None):
     ap.add_argument("--no-b1", action="store_true")
     ap.add_argument("--with-bdf", action="store_true", help="also time acausal's Python path (method='BDF') on B1")
     ap.add_argument("--model-repeat", type=int, default=1, help="processes per bundled-model figure")
+    ap.add_argument("--only", nargs="+", default=None, help="bundled models to time (short names), default all")
     args = ap.parse_args(argv)
     sizes = args.sizes or ([10, 100] if args.quick else [10, 100, 1000])
     repeat = 1 if args.quick else args.repeat
@@ -403,9 +425,11 @@ def main(argv=None):
             rows[tool] = r
             results["b4"][tool] = r
             dev = max((abs(a - b) for a, b in zip(r["switches"], B4_SWITCHES)), default=float("nan"))
-            print(f"  {tool:12s} {r['build']:8.3f} / {r['sim1']:8.4f} / {r['sim2']:8.4f}   w1 {r['w1']:.6f} "
+            print(f"  {tool:12s} {r['build']:8.3f} / {r['sim1']:8.4f} / {r['sim2']:8.4f} (best {r['best']:.4f})   w1 {r['w1']:.6f} "
                   f"w2 {r['w2']:.6f} (rel. err {abs(r['w1'] - B4_W_END) / B4_W_END:.1e})   {len(r['switches'])} "
                   f"switches, max |t - t_ref| {dev:.1e} s" + (f"   ({r['method']})" if "method" in r else ""))
+        print(f"  ratio acausal/numpy best of {BEST_OF} warm calls: {rows['acausal']['best'] / rows['numpy']['best']:.2f}x, "
+              f"default {rows['acausal_rk45']['best'] / rows['numpy']['best']:.2f}x")
         print(f"  ratio acausal/numpy sim2: {rows['acausal']['sim2'] / rows['numpy']['sim2']:.2f}x "
               f"(target 1/3); default (RK45, lean segments) / numpy "
               f"{rows['acausal_rk45']['sim2'] / rows['numpy']['sim2']:.2f}x; lean / solve_ivp event loop "
@@ -414,6 +438,8 @@ def main(argv=None):
         print(f"\nReal-time factor of the bundled models (simulated time / warm wall time of the second run in a "
               f"process, median of {args.model_repeat} processes)")
         for short, modname in bundled_models():
+            if args.only and short not in args.only:
+                continue
             for method in ("default", "compiled"):
                 log(f"model {short}: {method}")
                 try:
@@ -425,7 +451,8 @@ def main(argv=None):
                 if math.isnan(r["rtf"]):
                     print(f"  {short:36s} {method:9s}          -   (does not apply: {r['fallback']})")
                     continue
-                print(f"  {short:36s} {method:9s} {r['rtf']:10.3g}x   (wall {r['wall']:.4f} s, {r['method']})")
+                print(f"  {short:36s} {method:9s} {r['rtf']:10.3g}x   (wall {r['wall']:.4f} s, {r['method']}; "
+                      f"best of warm calls {r['rtf_best']:.3g}x)")
     return results
 
 
