@@ -1,0 +1,143 @@
+"""The event loop's time outside the integrator (issue 17): warm simulation time of hybrid models, and where it
+goes.
+
+    python benchmarks/event_overhead.py [--models b4 dct_shift msl.coupled_clutches] [--repeat 20] [--profile]
+    python benchmarks/event_overhead.py --first-call [--models ...]
+
+Per model (B4 of the shared benchmark README, `tests/core/b4.py`, or a bundled model with its RUN settings):
+the least wall time and the least CPU time (`time.process_time`, less disturbed by other jobs on a shared
+machine than wall time) of `--repeat` warm calls of `ac.simulate` after a first one in the same process, the
+real-time factor from the least wall time, and the number of segments. ``--profile``: cProfile of the same
+calls, the time split into the kernel (`_jit_kernels.segment`), initial values (`initial.initial_state`),
+event instants (`HybridRunner._event_instant`), guard set-up (`HybridRunner._guard_functions`), output
+assembly (`HybridRunner._assemble`) and the rest. ``--first-call``: a fresh process per model, the first call
+split into numba's import, the first call of the kernels (numba's load of their on-disk cache) and the rest
+(after a garbage collection, so that the imports' garbage is not collected inside the timed call).
+
+To compare two versions of the library on one machine, run this script from each checkout in turn (it
+imports acausal from the checkout it is in), alternating, so that both see the same load.
+"""
+
+from __future__ import annotations
+
+import argparse
+import cProfile
+import gc
+import importlib
+import json
+import pstats
+import subprocess
+import sys
+import time
+from pathlib import Path
+
+ROOT = Path(__file__).resolve().parent.parent
+if str(ROOT) not in sys.path:
+    sys.path.insert(0, str(ROOT))
+if str(ROOT / "tests" / "core") not in sys.path:
+    sys.path.insert(0, str(ROOT / "tests" / "core"))
+
+PARTS = (("kernel", "_jit_kernels.py", "segment"), ("initial values", "initial.py", "initial_state"),
+         ("event instants", "events.py", "_event_instant"), ("guard set-up", "events.py", "_guard_functions"),
+         ("output assembly", "events.py", "_assemble"))
+
+
+def case(name):
+    """(compiled model, t_end, simulate options)."""
+    import acausal as ac
+    if name == "b4":
+        import b4
+        return b4.stick_slip(), 1.0, dict(x0=b4.X0, rtol=1e-6, atol=1e-8)
+    from acausal.cli import simulate_kwargs
+    mod = importlib.import_module("acausal.models." + name)
+    opts = simulate_kwargs(mod)
+    t_end = opts.pop("t_end")
+    return ac.compile_model(mod.model()), t_end, opts
+
+
+def warm(name, repeat, profile):
+    import acausal as ac
+    cm, t_end, opts = case(name)
+    res = ac.simulate(cm, t_end, **opts)
+    walls, cpus = [], []
+    for _ in range(repeat):
+        c0, t0 = time.process_time(), time.perf_counter()
+        ac.simulate(cm, t_end, **opts)
+        walls.append(time.perf_counter() - t0)
+        cpus.append(time.process_time() - c0)
+    span = t_end - opts.get("t_start", 0.0)
+    out = {"model": name, "wall": min(walls), "cpu": min(cpus), "rtf": span / min(walls),
+           "segments": res.stats["n_segments"], "events": len(res.events)}
+    if profile:
+        pr = cProfile.Profile()
+        pr.enable()
+        for _ in range(repeat):
+            ac.simulate(cm, t_end, **opts)
+        pr.disable()
+        st = pstats.Stats(pr).stats
+        total = max(v[3] for k, v in st.items() if k[2] == "simulate" and k[0].endswith("simulation.py"))
+        split = {}
+        for label, file, func in PARTS:
+            split[label] = sum(v[3] for k, v in st.items() if k[0].endswith(file) and k[2] == func) / total
+        out["profile"] = split
+    return out
+
+
+def first_call(name):
+    t0 = time.perf_counter()
+    import acausal as ac
+    cm, t_end, opts = case(name)
+    t1 = time.perf_counter()
+    import numba  # noqa: F401
+    t2 = time.perf_counter()
+    from acausal.simulate import _jit_kernels
+    gc.collect()                  # the imports' garbage, so that no collection of it lands in the timed call
+    pr = cProfile.Profile()
+    pr.enable()
+    t3 = time.perf_counter()
+    ac.simulate(cm, t_end, **opts)
+    t4 = time.perf_counter()
+    pr.disable()
+    st = pstats.Stats(pr).stats
+    load = sum(v[3] for k, v in st.items() if k[2] == "_compile_for_args" and "numba" in k[0])
+    t5 = time.perf_counter()
+    ac.simulate(cm, t_end, **opts)
+    t6 = time.perf_counter()
+    del _jit_kernels
+    return {"model": name, "import+build": t1 - t0, "numba import": t2 - t1, "first call": t4 - t3,
+            "kernel cache load": load, "first call without it": t4 - t3 - load, "second call": t6 - t5}
+
+
+def main(argv=None):
+    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap.add_argument("--models", nargs="+", default=["b4", "dct_shift", "msl.coupled_clutches"])
+    ap.add_argument("--repeat", type=int, default=20)
+    ap.add_argument("--profile", action="store_true")
+    ap.add_argument("--first-call", action="store_true")
+    ap.add_argument("--child", default=None, help=argparse.SUPPRESS)
+    args = ap.parse_args(argv)
+    if args.child:
+        print("RESULT " + json.dumps(first_call(args.child)))
+        return
+    print(f"acausal from {ROOT}; {time.strftime('%Y-%m-%d %H:%M:%S')}")
+    for name in args.models:
+        if args.first_call:
+            p = subprocess.run([sys.executable, __file__, "--child", name], capture_output=True, text=True,
+                               cwd=ROOT)
+            line = next((ln for ln in p.stdout.splitlines() if ln.startswith("RESULT ")), None)
+            if line is None:
+                print(f"  {name}: failed: {p.stderr[-500:]}")
+                continue
+            r = json.loads(line[7:])
+            print(f"  {name:24s} " + ", ".join(f"{k} {v:.3f} s" for k, v in r.items() if k != "model"))
+            continue
+        r = warm(name, args.repeat, args.profile)
+        line = (f"  {name:24s} wall {r['wall'] * 1e3:8.2f} ms  cpu {r['cpu'] * 1e3:8.2f} ms  real-time factor "
+                f"{r['rtf']:8.1f}x  segments {r['segments']}  events {r['events']}")
+        if "profile" in r:
+            line += "\n      profile: " + ", ".join(f"{k} {v:.0%}" for k, v in r["profile"].items())
+        print(line, flush=True)
+
+
+if __name__ == "__main__":
+    main()
