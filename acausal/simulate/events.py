@@ -850,6 +850,16 @@ class HybridRunner:
                 a, b = plan["groups"][i]
                 if sv[i] <= 1e-9 * max(1.0, float(np.max(np.abs(start[a:b])))):
                     v0s[i] = sv[i]
+            # a mode guard exactly at 0 that stays exactly there over the next instant (a friction element
+            # sliding at zero speed, held at rest by another element of a rank-deficient group) is measured
+            # from a round-off above 0: the dense output's round-off (1e-20) is not a crossing, a real motion is
+            rest = np.flatnonzero(sv[:n_mode] == 0.0)
+            if rest.size:
+                h = 1e-7 * max(1.0, abs(t0))
+                later = ev.full(t0 + h, x0 + h * start[:self.n])[slots[rest]]
+                for i in rest[later == 0.0]:
+                    a, b = plan["groups"][i]
+                    v0s[i] = 1e-12 * max(1.0, float(np.max(np.abs(start[a:b]))))
             # A relation toggled at its crossing can start the segment a round-off away on the side it just
             # left. Measured from that start value, a guard that keeps moving the wrong way crosses at once
             # (so a sliding mode shows up as chattering instead of passing unnoticed).

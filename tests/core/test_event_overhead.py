@@ -198,11 +198,14 @@ def test_runs_with_reinitialisations_equal_the_full_function_path(monkeypatch):
 # -- memoised guard plans ---------------------------------------------------------------------------------
 
 def _reference_guards(runner, d, t0, x0):
-    """The guards of a segment as the event loop built them one by one before the plans were memoised:
-    (slot, v0, zero, direction, h, j) per active mode guard, then per relation."""
+    """The guards of a segment built one by one as the event loop did before the plans were memoised (with
+    the offset of a guard held at rest, which came after): (slot, v0, zero, direction, h, j) per active mode
+    guard, then per relation."""
     ev, n = runner.ev, runner.n
     names = ev.num.discrete_names
     start = ev.full(t0, x0)
+    h = 1e-7 * max(1.0, abs(t0))
+    later = ev.full(t0 + h, x0 + h * start[:n])
     out = []
     for hi, (h, off) in enumerate(zip(runner.hybrid, runner.guard_offsets)):
         ng = len(h.guard_expressions())
@@ -211,8 +214,11 @@ def _reference_guards(runner, d, t0, x0):
                 continue
             k = n + off + j
             v0 = 0.0
-            if start[k] > 0.0 and start[k] <= 1e-9 * max(1.0, float(np.max(np.abs(start[n + off:n + off + ng])))):
+            scale = max(1.0, float(np.max(np.abs(start[n + off:n + off + ng]))))
+            if start[k] > 0.0 and start[k] <= 1e-9 * scale:
                 v0 = float(start[k])
+            elif start[k] == 0.0 and later[k] == 0.0:          # held at rest (test_held_at_rest.py)
+                v0 = 1e-12 * scale
             out.append((k, v0, -1e-300, 1.0, hi, j))
     for k in range(runner.n_rel):
         kk = runner.rel_offset + k
@@ -223,9 +229,13 @@ def _reference_guards(runner, d, t0, x0):
     return out, start
 
 
-@pytest.mark.parametrize("name", ["dct_shift", "msl.coupled_clutches", "synchroniser_actuation"])
+@pytest.mark.parametrize("name", ["dct_shift", "msl.coupled_clutches", "synchroniser_actuation", "held_pair"])
 def test_memoised_guards_equal_freshly_built_ones(monkeypatch, name):
-    cm, t_end, opts = _bundled(name)
+    if name == "held_pair":
+        from test_held_at_rest import pair
+        cm, t_end, opts = pair(), 0.1, dict(x0={"j0.w": 1.0, "j1.w": 0.0}, rtol=1e-7, atol=1e-9)
+    else:
+        cm, t_end, opts = _bundled(name)
     original = HybridRunner._guard_functions
     stats = {"segments": 0, "hits": 0, "offsets": 0}
 
@@ -259,8 +269,9 @@ def test_memoised_guards_equal_freshly_built_ones(monkeypatch, name):
     assert stats["segments"] == first.stats["n_segments"] + second.stats["n_segments"]
     assert stats["hits"] >= second.stats["n_segments"]
     assert np.array_equal(first.x, second.x)
-    if name == "dct_shift":
-        assert stats["offsets"] > 0              # segments that start a round-off off a switching surface
+    if name in ("dct_shift", "held_pair"):
+        assert stats["offsets"] > 0              # segments that start a round-off off a switching surface,
+                                                 # or held at rest on it
 
 
 # -- relation values on arrays ----------------------------------------------------------------------------
