@@ -712,9 +712,12 @@ def test_generated_regression(name, hang_guard):
 
 # Found by the slow derandomised run (session 5), and rejected by the code of session 4 too: two clutches
 # holding two geared inertias to ground (a rank-deficient stuck pair, split by minimum norm) while a spring
-# loads them. When the load reaches the pair's capacity, one clutch breaks away, the other still holds the
-# gear, so the first sticks again at once: ChatteringError at t = 0.0629 s. The physical answer is that both
-# break away together; the event loop's combination search only tries the elements that switched.
+# loads them. When gnd0's minimum-norm share reaches its capacity (t = 0.0629 s) it breaks away, but gnd1 still
+# holds the gear, so gnd0 slides at zero speed at its limit; its stick guard used to fire on the dense output's
+# round-off (1e-20 rad/s), and it stuck again at once: ChatteringError. A mode guard exactly at 0 that stays
+# there over the next instant is now measured from a round-off above 0 (events.HybridRunner._guard_functions),
+# so gnd0 slides at its limit until the pair's capacity is reached and gnd1 breaks away too (t = 0.0757 s;
+# both instants against the closed form in tests/core/test_held_at_rest.py).
 REDUNDANT_STUCK_PAIR = {
     'inertias': [{'J': 1.0, 'w0': 1.0}, {'J': 1.0, 'w0': 0.0}, {'J': 1.0, 'w0': 0.0}],
     'couplings': [{'kind': 'SpringDamper', 'c': 10.0, 'd': 0.0}, {'kind': 'IdealGear', 'ratio': -2.0}],
@@ -725,8 +728,6 @@ REDUNDANT_STUCK_PAIR = {
     'torques': [], 'speed': None, 'invalid': None}
 
 
-@pytest.mark.xfail(strict=True, reason="known limitation: a redundant stuck pair breaks away one clutch at a "
-                   "time and chatters (see REDUNDANT_STUCK_PAIR)")
 def test_redundant_stuck_pair_breaks_away_together(hang_guard):
     with hang_guard(CASE_TIMEOUT):
         outcome, detail = run_case(REDUNDANT_STUCK_PAIR)
