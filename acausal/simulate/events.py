@@ -242,6 +242,7 @@ class HybridRunner:
         self.solver_nlu = 0
         self._has_time_conditions = bool(cm.numeric.time_events or cm.runtime.time_events)
         self._settled = None             # the event iteration's last evaluation, where it is still valid
+        self._mode_k = [list(num.discrete_names).index(h.mode_var) for h in self.hybrid]
         self._direct_stages = all(isinstance(s_, LinearStage) for s_ in num.stages)
         nom = np.asarray(cm.runtime.state_nominal, dtype=float)
         self.scale = np.where(nom > 0, nom, 1.0)
@@ -595,6 +596,7 @@ class HybridRunner:
         ev = self.ev
         d = np.array(ev.W[ev.ds], dtype=float)
         self._events, self._recent, self._stalls, self._last_stall_t = [], [], 0, None
+        self._moved = set()                           # components whose mode changed at the last event instant
         self._out = ([], [], [], [])                  # times, states, discrete rows, segment midpoints
         self._nsteps = self._nseg = 0
         if self.hybrid or self.n_rel:
@@ -685,6 +687,7 @@ class HybridRunner:
         x_before = x.copy()
         d_new, x, ch = self._decide(t, x, d, False, fired)
         self._events.extend(ch)
+        self._moved = {hi for hi, k in enumerate(self._mode_k) if d_new[k] != d[k]}     # for the next segment
         same_x, same_d = _same(x, x_before), _same(d_new, d)
         if fired is not None and not ch and same_x and same_d:
             self._check_stall(t, d, fired)
@@ -850,10 +853,13 @@ class HybridRunner:
                 a, b = plan["groups"][i]
                 if sv[i] <= 1e-9 * max(1.0, float(np.max(np.abs(start[a:b])))):
                     v0s[i] = sv[i]
-            # a mode guard exactly at 0 that stays exactly there over the next instant (a friction element
-            # sliding at zero speed, held at rest by another element of a rank-deficient group) is measured
-            # from a round-off above 0: the dense output's round-off (1e-20) is not a crossing, a real motion is
-            rest = np.flatnonzero(sv[:n_mode] == 0.0)
+            # a mode guard of a component that changed mode at the instant this segment starts from, exactly
+            # at 0 there and still exactly there over the next instant (a friction element that broke away
+            # but slides at zero speed at its limit, held at rest by another element of a rank-deficient
+            # stuck group), is measured from a round-off above 0: the dense output's round-off (1e-20) is not
+            # a crossing, a real motion is
+            moved = getattr(self, "_moved", ())
+            rest = np.array([i for i in np.flatnonzero(sv[:n_mode] == 0.0) if plan["h"][i] in moved], dtype=np.intp)
             if rest.size:
                 h = 1e-7 * max(1.0, abs(t0))
                 later = ev.full(t0 + h, x0 + h * start[:self.n])[slots[rest]]

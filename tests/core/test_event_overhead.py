@@ -217,7 +217,7 @@ def _reference_guards(runner, d, t0, x0):
             scale = max(1.0, float(np.max(np.abs(start[n + off:n + off + ng]))))
             if start[k] > 0.0 and start[k] <= 1e-9 * scale:
                 v0 = float(start[k])
-            elif start[k] == 0.0 and later[k] == 0.0:          # held at rest (test_held_at_rest.py)
+            elif start[k] == 0.0 and later[k] == 0.0 and hi in runner._moved:   # held at rest (test_held_at_rest.py)
                 v0 = 1e-12 * scale
             out.append((k, v0, -1e-300, 1.0, hi, j))
     for k in range(runner.n_rel):
