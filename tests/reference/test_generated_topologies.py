@@ -714,8 +714,9 @@ def test_generated_regression(name, hang_guard):
 # holding two geared inertias to ground (a rank-deficient stuck pair, split by minimum norm) while a spring
 # loads them. When gnd0's minimum-norm share reaches its capacity (t = 0.0629 s) it breaks away, but gnd1 still
 # holds the gear, so gnd0 slides at zero speed at its limit; its stick guard used to fire on the dense output's
-# round-off (1e-20 rad/s), and it stuck again at once: ChatteringError. A mode guard exactly at 0 that stays
-# there over the next instant is now measured from a round-off above 0 (events.HybridRunner._guard_functions),
+# round-off (1e-20 rad/s), and it stuck again at once: ChatteringError. A mode guard of a component that just
+# changed mode, exactly at 0 and still there over the next instant, is now measured from a round-off above 0
+# (events.HybridRunner._guard_functions),
 # so gnd0 slides at its limit until the pair's capacity is reached and gnd1 breaks away too (t = 0.0757 s;
 # both instants against the closed form in tests/core/test_held_at_rest.py).
 REDUNDANT_STUCK_PAIR = {
