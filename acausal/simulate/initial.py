@@ -14,7 +14,30 @@ import numpy as np
 
 from ..errors import ModelError
 from ..compiler.ir import Assign, LinearBlock
+from ..compiler.observed import statement_table, subset_source
+from .compiled import _ProcessLocal
 from .evaluator import blocks_fn
+
+
+def observed_subset(cm, names):
+    """observed(W, numeric_blocks=None) -> dict of the variables `names` only: the generated observed-variables
+    function cut down to the statements these need (`compiler.observed.subset_source`: the same statements, so
+    the same values as the full function gives for them, at a cost that grows with what they depend on, not
+    with the model). Memoised on the compiled model per set of names."""
+    memo = cm._memo.get("observed_subsets")
+    if memo is None:
+        memo = cm._memo["observed_subsets"] = _ProcessLocal()
+    key = frozenset(names)
+    fn = memo.get(key)
+    if fn is None:
+        num = cm.numeric
+        if "table" not in memo:
+            memo["table"] = statement_table(num.obs_source)         # once per model: the lines, read once
+        ns = {"np": np}
+        src = subset_source(num.obs_source, key, memo["table"])
+        exec(compile(src, f"<acausal observed {num.name} (subset)>", "exec"), ns)
+        fn = memo[key] = ns["observed"]
+    return fn
 
 
 def gauss_newton(g, x, goal, *, max_iter: int, tol: float, weights=None, step_tol: float | None = None):
@@ -145,7 +168,7 @@ def initial_state(cm, ev, x0: dict | None, t0: float) -> np.ndarray:
     # only the states the targets depend on can move (the least-change step is zero for the others), so
     # the Jacobian has one column per such state, not one per state of the model
     free = [i for i, n in enumerate(num.state_names) if n not in direct and (deps is None or n in deps)]
-    obs = num.observed_function()
+    obs = observed_subset(cm, names)
     goal = np.array([targets[n] for n in names])
 
     seen = {}                       # residuals at the points already evaluated (column 0 of each call)
@@ -155,15 +178,17 @@ def initial_state(cm, ev, x0: dict | None, t0: float) -> np.ndarray:
         X[free] = xf_cols
         Wm = ev.work_matrix(np.full(xf_cols.shape[1], t0), X.T, None, np.full(xf_cols.shape[1], ev.W[1]))
         o = obs(Wm, blocks_fn(ev, Wm))
-        G = np.array([np.broadcast_to(o[n], (xf_cols.shape[1],)) for n in names]) - goal[:, None]
+        G = np.empty((len(names), xf_cols.shape[1]))
+        for i, n in enumerate(names):
+            G[i] = o[n]                           # a value that does not depend on the states: broadcast
+        G -= goal[:, None]
         if len(seen) > 8:
             seen.clear()
         seen[xf_cols[:, 0].tobytes()] = G[:, 0].copy()
         return G
 
     def residual(xf):
-        """g at one point, from an earlier evaluation there if there was one (the generated observed
-        function over every variable is the cost of this routine)."""
+        """g at one point, from an earlier evaluation there if there was one."""
         r = seen.get(np.asarray(xf, dtype=float).tobytes())
         return r if r is not None else g(np.asarray(xf, dtype=float)[:, None])[:, 0]
 
