@@ -91,7 +91,10 @@ def test_mesh_loss_is_the_law_at_the_transmitted_torque(key):
     T_oil = REC.T_oil
     loaded = {f"mesh{a}": (1 if a % 2 else 2, 1 / GB.ratio(a)), f"mesh{b}": (1 if b % 2 else 2, 1 / GB.ratio(b)),
               "final_drive1": (1, 1.0), "final_drive2": (2, 1.0)}
-    assert s15.transmitted_meshes(shift_of(key)) == pytest.approx(loaded)
+    got = s15.transmitted_meshes(shift_of(key))
+    assert set(got) == set(loaded)
+    for name, (path, k_in) in loaded.items():                # (path, 1 / ratio): approx() takes no nesting
+        assert got[name][0] == path and got[name][1] == pytest.approx(k_in, rel=1e-12), name
     for spec in REC.meshes:
         e = m.components[f"drag_{spec.name}"]
         w = np.asarray(res[f"drag_{spec.name}.w_rel"])
