@@ -89,10 +89,12 @@ from acausal.library.blocks import Gain, Ramp
 from acausal.library.drag import PartialDragLaw
 from acausal.library.powertrain import engine_from_record
 from acausal.library.rotational import Clutch, ConstantTorque, Inertia, SpringDamper
+from acausal.library.rotational.gears import BacklashGear
 from acausal.library.synchroniser import PHASES, Synchroniser
 from acausal.library.translational import Force
 from acausal.models import dct_shift_control as dsc
 from acausal.models.dct_powertrain_15dof import add_plant
+from acausal.models.params.backlash import BACKLASH, BacklashRecord
 from acausal.models.params.shift_15dof import SHIFT15, Shift15Settings
 from acausal.models.params.synchroniser import ENGAGEMENT, GEOMETRY, EngagementParams, SynchroniserGeometry
 from acausal.models.params.transmission import TRANSMISSION, Transmission
@@ -261,7 +263,8 @@ def model(*, scenario: str = "combined", shift: str = "3-4", sync_actuation: str
           s15: Shift15Settings = SHIFT15, throttle: float = 0.5, harmonics: bool = False,
           tr: Transmission = TRANSMISSION, geometry: SynchroniserGeometry = GEOMETRY,
           engagement: EngagementParams = ENGAGEMENT, drag: bool | str = True, T_oil: float | None = None,
-          mesh_loads: str | None = None, name: str | None = None) -> ac.Model:
+          mesh_loads: str | None = None, backlash: float | None = None, rec: BacklashRecord = BACKLASH,
+          name: str | None = None) -> ac.Model:
     """The 15-DOF powertrain through a scenario (see the module docstring).
 
     Parameters
@@ -296,10 +299,20 @@ def model(*, scenario: str = "combined", shift: str = "3-4", sync_actuation: str
         (`TransmittingSynchroniser.tau_transmitted`), so the mesh loss follows the hand-over; 'static': every
         mesh-friction load is the pre-shift state's constant (`state_operating_point`, the record's engine
         torque: the former behaviour). drag=True only.
+    backlash : float, optional
+        Mesh backlash (chapter 11): the scale of the backlash record's nominal mesh backlash (`rec.b_mesh`;
+        0 = the mesh contact springs without gap). The meshes of the shift's two gears (the off-going gear a and
+        the on-coming gear b, on their paths) become `BacklashGear` elements (`add_plant(backlash=...)`, "dog":
+        None: the synchronisers stay) with the record's mesh stiffness and damping at the gear's angle and
+        phi_rel0 = flank b / 2 on the flank of the quasi-static start (`mesh_flanks`); each gear gets its own DOF.
+        None (default): the rigid meshes, the model without backlash unchanged.
+    rec : BacklashRecord
+        Backlash record (PLACEHOLDER, acausal.models.params.backlash) of the mesh stiffness, damping, backlash.
     """
     a, b = _check(scenario, shift, sync_actuation, throttle)
     _check_drag(drag, T_oil)
     mesh_loads = _check_mesh_loads(mesh_loads, drag)
+    _check_backlash(backlash)
     if controller not in ("torque", "open_loop"):
         raise ModelError(f"dct_shift_15dof: controller {controller!r} is not 'torque' or 'open_loop'",
                          hint="the chapter 9 controllers of dct_shift_control")
@@ -329,7 +342,12 @@ def model(*, scenario: str = "combined", shift: str = "3-4", sync_actuation: str
         syncs[k] = sync
 
     forces = {k_off: 1.0, k_on: 0.0} if scenario == "preselect" else None
-    parts = add_plant(m, tr, source.flange, couple=couple, clutch_forces=forces)
+    contacts = None
+    if backlash is not None:
+        flanks = mesh_flanks(scenario, shift, tr, throttle=throttle, s15=s15, geometry=geometry, drag=drag,
+                             T_oil=T_oil, mesh_loads=mesh_loads)
+        contacts = mesh_contacts(backlash, shift, flanks, rec, tr)
+    parts = add_plant(m, tr, source.flange, couple=couple, clutch_forces=forces, backlash=contacts)
     road = m.add(RoadLoad("road_load", mass=tr.vehicle.mass, tyre_radius=tr.vehicle.tyre_radius,
                           C_r=tr.vehicle.C_r, C_d=tr.vehicle.C_d, A_front=tr.vehicle.A_front,
                           rho_air=tr.vehicle.rho_air, g=tr.vehicle.g, grade=tr.vehicle.grade))
@@ -386,7 +404,8 @@ def operating_point(shift: str = "3-4", tr: Transmission = TRANSMISSION, *, thro
 def initial_state(scenario: str = "combined", shift: str = "3-4", tr: Transmission = TRANSMISSION, *,
                   throttle: float = 0.5, s15: Shift15Settings = SHIFT15, geometry: SynchroniserGeometry = GEOMETRY,
                   engagement: EngagementParams = ENGAGEMENT, drag: bool | str = True,
-                  T_oil: float | None = None, mesh_loads: str | None = None) -> dict:
+                  T_oil: float | None = None, mesh_loads: str | None = None, backlash: float | None = None,
+                  rec: BacklashRecord = BACKLASH) -> dict:
     """x0 for simulate(): the powertrain accelerating quasi-statically in the old gear a (clutch a stuck):
     every body at its speed, every spring and engaged synchroniser deflected by the torque it carries at the
     common acceleration (walked from the engine to the road); the on-coming path engaged in gear b ("shift")
@@ -398,26 +417,108 @@ def initial_state(scenario: str = "combined", shift: str = "3-4", tr: Transmissi
     changes only the gearbox's own spring deflections, by the drag torque over their stiffness). With
     mesh_loads='transmitted' the meshes of `transmitted_meshes` are loaded at the start by the synchroniser
     teeth torque of the start itself (found by fixed-point iteration: the drag changes that torque by a few
-    tenths of a N m, the iteration converges to 1e-9 N m in a few steps)."""
+    tenths of a N m, the iteration converges to 1e-9 N m in a few steps).
+
+    With `backlash` (a model with mesh backlash, `model(backlash=...)`): the two backlash meshes start in
+    contact on the flank of their quasi-static torque (`mesh_torques`), deflected by it, phi_rel = -T / c
+    (with phi_rel0 = flank b / 2 the same deflection whatever b), without relative speed."""
+    _check_backlash(backlash)
+    x0, _, T_mesh = _start(scenario, shift, tr, throttle, s15, geometry, drag, T_oil, mesh_loads,
+                           route=backlash is not None)
+    if backlash is not None:
+        for g, T in T_mesh.items():
+            x0[f"mesh{g}.backlash.phi_rel"] = -T / rec.c_mesh(g, tr)
+            x0[f"mesh{g}.backlash.w_rel"] = 0.0
+    return x0
+
+
+def _start(scenario, shift, tr, throttle, s15, geometry, drag, T_oil, mesh_loads, route=False):
+    """(x0 without backlash states, teeth torque per synchroniser, torque per backlash mesh) of the
+    quasi-static start, with the fixed-point iteration of the transmitted mesh loads."""
     mesh_loads = _check_mesh_loads(mesh_loads, drag)
     if mesh_loads != "transmitted":
-        return _initial_state(scenario, shift, tr, throttle, s15, geometry, drag, T_oil, None)[0]
+        return _initial_state(scenario, shift, tr, throttle, s15, geometry, drag, T_oil, None, route)
     from acausal.models.params.drag import PLACEHOLDER_DRAG as rec
     idle = {s.name: s.T_idle for s in rec.meshes}
     meshes = transmitted_meshes(shift, tr)
     loads, T_sync = None, None
     for _ in range(20):
-        x0, T_new = _initial_state(scenario, shift, tr, throttle, s15, geometry, drag, T_oil, loads)
+        out = _initial_state(scenario, shift, tr, throttle, s15, geometry, drag, T_oil, loads, route)
+        T_new = out[1]
         if T_sync is not None and max(abs(T_new[k] - T_sync[k]) for k in (1, 2)) < 1e-9:
             break
         T_sync = T_new
         loads = {n: math.hypot(k_in * T_sync[k], idle[n]) for n, (k, k_in) in meshes.items()}
-    return x0
+    return out
 
 
-def _initial_state(scenario, shift, tr, throttle, s15, geometry, drag, T_oil, loads):
-    """(x0, teeth torque of each synchroniser [N m]) of `initial_state`; `loads`: mesh name -> T_load of the
-    meshes whose load is not the pre-shift state's (None: all static)."""
+def mesh_torques(scenario: str = "shift", shift: str = "3-4", tr: Transmission = TRANSMISSION, *,
+                 throttle: float = 0.5, s15: Shift15Settings = SHIFT15, geometry: SynchroniserGeometry = GEOMETRY,
+                 drag: bool | str = True, T_oil: float | None = None, mesh_loads: str | None = None) -> dict:
+    """Gear g -> torque [N m] the mesh of the shift's gear g passes from its pinion to the gear at the
+    quasi-static start of `initial_state` (at the gear's angle, drive positive): gear a the torque of the
+    driving path; gear b engaged ("shift") what the output shaft must supply to accelerate the on-coming input
+    side against its drag (the open clutch's drag pushes it forward: negative when that drag is the larger), or
+    free ("preselect", "combined") what gear b needs to follow the decelerating idle path against its own
+    drag (needle bearing, churning)."""
+    return _start(scenario, shift, tr, throttle, s15, geometry, drag, T_oil, mesh_loads, route=True)[2]
+
+
+def mesh_flanks(scenario: str = "shift", shift: str = "3-4", tr: Transmission = TRANSMISSION, **kw) -> dict:
+    """Gear g -> +1 (drive flank) or -1 (coast flank) of the backlash meshes at the start (`mesh_torques`)."""
+    return {g: 1 if T >= 0 else -1 for g, T in mesh_torques(scenario, shift, tr, **kw).items()}
+
+
+def mesh_contacts(backlash: float, shift: str, flanks: dict, rec: BacklashRecord = BACKLASH,
+                  tr: Transmission = TRANSMISSION) -> dict:
+    """The `add_plant(backlash=...)` option of `model(backlash=...)`: on each path the shift's gear, "dog": None
+    (the synchroniser of `couple`), the mesh with the record's stiffness `rec.c_mesh(g)`, damping `rec.d_mesh`
+    and backlash `backlash * rec.b_mesh(g)` at the gear's angle, phi_rel0 = flank b / 2."""
+    a, b = dsc._shift_pair(shift)
+    out = {}
+    for g in (a, b):
+        bm = backlash * rec.b_mesh(g, tr)
+        out[dsc._clutch_of(g)] = {"gear": g, "dog": None, "mesh": {"c": rec.c_mesh(g, tr), "d": rec.d_mesh,
+                                                                   "b": bm, "phi_rel0": flanks[g] * bm / 2}}
+    return out
+
+
+def backlash_params(scale: float, scenario: str = "shift", shift: str = "3-4", rec: BacklashRecord = BACKLASH,
+                    tr: Transmission = TRANSMISSION, **kw) -> dict:
+    """Runtime parameters that set the mesh backlash of a compiled `model(backlash=...)` to `scale` x the
+    record's (b and phi_rel0 of both backlash meshes; the initial state stays valid: it does not depend on b)."""
+    _check_backlash(scale)
+    flanks = mesh_flanks(scenario, shift, tr, **kw)
+    out = {}
+    for c in mesh_contacts(scale, shift, flanks, rec, tr).values():
+        out.update({f"mesh{c['gear']}.{n}": c["mesh"][n] for n in ("b", "phi_rel0")})
+    return out
+
+
+def backlash_meshes(shift: str = "3-4") -> tuple:
+    """The contact elements of `model(backlash=...)`: (off-going gear a's, on-coming gear b's), 'mesh<g>.backlash'."""
+    a, b = dsc._shift_pair(shift)
+    return (f"mesh{a}.backlash", f"mesh{b}.backlash")
+
+
+def _check_backlash(backlash):
+    if backlash is None:
+        return
+    if isinstance(backlash, bool) or not isinstance(backlash, (int, float)) or not (0.0 <= backlash <= 10.0) \
+            or not math.isfinite(backlash):
+        raise ParameterError(f"dct_shift_15dof: backlash = {backlash!r} is not a scale in 0..10",
+                             hint="the scale of the backlash record's nominal mesh backlash (1 = nominal, 0 = the "
+                                  "mesh contact springs without gap); None: the rigid meshes (no backlash)")
+
+
+def _initial_state(scenario, shift, tr, throttle, s15, geometry, drag, T_oil, loads, route=False):
+    """(x0, teeth torque of each synchroniser [N m], torque of the shift's two meshes [N m]) of `initial_state`;
+    `loads`: mesh name -> T_load of the meshes whose load is not the pre-shift state's (None: all static).
+    `route` (the start of the backlash model): the drag on the on-coming path's input side (its open clutch,
+    bearings, idler meshes and gears) is walked through that path, so that its input shaft, mesh and
+    synchroniser carry it (with backlash the flank of the on-coming mesh depends on it), instead of being
+    lumped at the carrier with the rest of the drag (the same total power, the same acceleration); False: the
+    start of the model without backlash, unchanged."""
     a, b = dsc._shift_pair(shift)
     gb, c, v, e, f, sy = tr.gearbox, tr.clutches, tr.vehicle, tr.engine, tr.dmf, tr.synchronisers
     k_off, k_on = dsc._clutch_of(a), dsc._clutch_of(b)
@@ -435,12 +536,23 @@ def _initial_state(scenario, shift, tr, throttle, s15, geometry, drag, T_oil, lo
         T_d = s15.idle_drag
     elif drag is True:
         T_d, T_drag_wheel = drag_torques(scenario, shift, w_e, tr, T_oil=T_oil, loads=loads)
+    i_b = rb * fd
+    Q = dict.fromkeys(("hub1", "hub2", "input_odd", "input_even", *(f"gear{g}" for g in range(1, 7))), 0.0)
+    if drag is True:
+        Q.update(body_drag(scenario, shift, w_e, tr, T_oil=T_oil, loads=loads))
+    elif drag == "constant":
+        Q["input_odd" if k_on == 1 else "input_even"] = -s15.idle_drag
+    Q_hub = Q[f"hub{k_on}"] if route and drag is True else 0.0
+    if route and drag is True and engaged_idle:
+        # the on-coming input side's drag walked through its path (not lumped at the carrier): the same power
+        Q_path = Q[f"hub{k_on}"] + Q["input_odd" if k_on == 1 else "input_even"]
+        Q_path += sum(Q[f"gear{g}"] / gb.ratio(g) for g in gears[k_on] if g != b)
+        T_d, T_drag_wheel = -Q_path, T_drag_wheel + Q_path * i_b
     # reflected inertia (wheel coordinate) of everything moving with the wheels
     J_up = e.J + f.J_primary + f.J_secondary + c.J_drum + c.J_hub + J_in[k_off]
     J_eq = J_up * i_a ** 2 + sum(gb.J_gear * (i_a / gb.ratio(g)) ** 2 for g in gears[k_off])
     J_eq += 2 * (sy.J_hub + gb.J_output) * fd ** 2 + gb.J_differential + 2 * gb.J_side_gear
     J_eq += 2 * (v.J_wheel_hub + v.J_tyre) + v.J
-    i_b = rb * fd
     J_idle_p = c.J_hub + J_in[k_on] + sum(gb.J_gear / gb.ratio(g) ** 2 for g in gears[k_on])  # at the pinions
     load = T_r + T_drag_wheel
     if engaged_idle:
@@ -459,13 +571,13 @@ def _initial_state(scenario, shift, tr, throttle, s15, geometry, drag, T_oil, lo
     T_sync = {k_off: T * ra - gb.J_gear * a_e / ra}
     if engaged_idle:
         a_p = alpha * i_b
-        x0[f"input_shaft{k_on}.phi_rel"] = c.J_hub * a_p / gb.c_input_shaft
+        x0[f"input_shaft{k_on}.phi_rel"] = (c.J_hub * a_p - Q_hub) / gb.c_input_shaft
         need = (J_idle_p - sum(gb.J_gear / gb.ratio(g) ** 2 for g in gears[k_on] if g == b)) * a_p + T_d
         T_sync[k_on] = -(need * rb + gb.J_gear * a_o)
         w_idle = w_o * rb
     else:
         a_idle = -T_d / J_idle_p
-        x0[f"input_shaft{k_on}.phi_rel"] = -c.J_hub * a_idle / gb.c_input_shaft
+        x0[f"input_shaft{k_on}.phi_rel"] = (c.J_hub * a_idle - Q_hub) / gb.c_input_shaft
         T_sync[k_on] = 0.0
         w_idle = w_e
     T_carrier = 0.0
@@ -498,7 +610,16 @@ def _initial_state(scenario, shift, tr, throttle, s15, geometry, drag, T_oil, lo
                        f"sync{k}.w_rel": 0.0})
     if scenario != "preselect":
         x0.update(dsc.controller_initial_state(shift, tr))
-    return x0, T_sync
+    # the torques of the shift's two meshes (at the gear angle, pinion to gear), for the backlash meshes' start
+    T_mesh = {a: T_sync[k_off] + gb.J_gear * a_o}
+    if engaged_idle:
+        shaft = "input_odd" if k_on == 1 else "input_even"
+        at_pinions = Q[f"hub{k_on}"] - c.J_hub * a_p + Q[shaft] - J_in[k_on] * a_p
+        at_pinions += sum((Q[f"gear{g}"] - gb.J_gear * a_p / gb.ratio(g)) / gb.ratio(g) for g in gears[k_on] if g != b)
+        T_mesh[b] = at_pinions * rb
+    else:
+        T_mesh[b] = gb.J_gear * a_idle / rb - Q[f"gear{b}"]
+    return x0, T_sync, T_mesh
 
 
 def _x0_speeds(scenario: str, shift: str, w_e: float, tr: Transmission = TRANSMISSION) -> dict:
@@ -515,6 +636,26 @@ def _x0_speeds(scenario: str, shift: str, w_e: float, tr: Transmission = TRANSMI
     for g in range(1, len(gb.gear_ratios) + 1):
         sp[f"gear{g}"] = w_o if g in held else w_in[1 if g % 2 else 2] / gb.ratio(g)
     return sp
+
+
+def body_drag(scenario: str, shift: str, w_e: float, tr: Transmission = TRANSMISSION, *,
+              T_oil: float | None = None, loads: dict | None = None) -> dict:
+    """Drag torque [N m] on each body of the drag record (its body names: 'hub2', 'input_even', 'gear4', ...;
+    driving positive) at the start speeds of `_x0_speeds` (engine speed w_e): each element's law at its
+    relative speed, -tau on its body, +tau on its reference; mesh loads as `drag_torques`."""
+    from acausal.models.params.drag import PLACEHOLDER_DRAG as rec
+    from acausal.models.params.drag import state_operating_point
+    sp = _x0_speeds(scenario, shift, w_e, tr)
+    _, static = state_operating_point(pre_shift_state(shift), p=tr)
+    loads = {**static, **{n: {"T_load": float(v)} for n, v in (loads or {}).items()}}
+    T = rec.T_oil if T_oil is None else float(T_oil)
+    Q = dict.fromkeys(sp, 0.0)
+    for name, e in rec.elements().items():
+        body, against = rec.location(name)
+        tau = float(e.torque(sp[body] - sp[against], T_oil=T, **loads.get(name, {})))
+        Q[body] -= tau
+        Q[against] += tau
+    return Q
 
 
 def drag_torques(scenario: str, shift: str, w_e: float, tr: Transmission = TRANSMISSION, *,
@@ -567,15 +708,16 @@ def simulate(scenario: str = "combined", shift: str = "3-4", *, sync_actuation: 
              controller: str = "torque", settings: dsc.ShiftSettings = dsc.ShiftSettings(),
              s15: Shift15Settings = SHIFT15, throttle: float = 0.5, tr: Transmission = TRANSMISSION,
              t_end: float | None = None, drag: bool | str = True, T_oil: float | None = None,
-             mesh_loads: str | None = None, **kw):
+             mesh_loads: str | None = None, backlash: float | None = None, rec: BacklashRecord = BACKLASH, **kw):
     """Compile and simulate one scenario from its quasi-static start; returns the result (its `stats` carry
     `wall_time` and `real_time_factor` = simulated time / wall time of the integration). `drag`, `mesh_loads`:
     see `model`; `T_oil` [K]: the oil temperature of the drag elements, a run-time parameter (default: the
-    record's)."""
+    record's); `backlash`, `rec`: the mesh backlash of `model` (None: none)."""
     _check_drag(drag, T_oil)
     mesh_loads = _check_mesh_loads(mesh_loads, drag)
     m = model(scenario=scenario, shift=shift, sync_actuation=sync_actuation, controller=controller,
-              settings=settings, s15=s15, throttle=throttle, tr=tr, drag=drag, mesh_loads=mesh_loads)
+              settings=settings, s15=s15, throttle=throttle, tr=tr, drag=drag, mesh_loads=mesh_loads,
+              backlash=backlash, rec=rec)
     cm = ac.compile_model(m)
     opts = run_options()
     opts.update(kw)
@@ -583,13 +725,13 @@ def simulate(scenario: str = "combined", shift: str = "3-4", *, sync_actuation: 
         opts["params"] = {**drag_params(shift, T_oil), **opts.get("params", {})}
     t_end = t_end_of(scenario, settings, s15) if t_end is None else t_end
     x0 = initial_state(scenario, shift, tr, throttle=throttle, s15=s15, drag=drag, T_oil=T_oil,
-                       mesh_loads=mesh_loads)
+                       mesh_loads=mesh_loads, backlash=backlash, rec=rec)
     res = ac.simulate(cm, t_end, x0=x0, **opts)
     res.stats["real_time_factor"] = t_end / res.stats["wall_time"]
     res.model = m
     res.scenario = dict(scenario=scenario, shift=shift, sync_actuation=sync_actuation, controller=controller,
                         settings=settings, s15=s15, throttle=throttle, drag=drag, T_oil=T_oil,
-                        mesh_loads=mesh_loads)
+                        mesh_loads=mesh_loads, backlash=backlash)
     return res
 
 
@@ -612,9 +754,11 @@ def energy_balance(res, m: ac.Model | None = None) -> dict:
 
     work = engine work (integral of `engine_source.power`) + actuator work on the synchroniser sleeves
     (integral of F_a v of every Synchroniser); stored = change of the kinetic energy of every Inertia, the
-    spring energy of every SpringDamper, and each Synchroniser's sleeve and ring kinetic energy, teeth spring
-    and detent potential; dissipated = integral of the loss power of every SpringDamper, Clutch, Synchroniser
-    and the RoadLoad, the loss power of every drag element (acausal.library.drag, `loss_power`), the work of the
+    spring energy of every SpringDamper, each Synchroniser's sleeve and ring kinetic energy, teeth spring and
+    detent potential, and the contact energy c/2 (|D| - b/2)^2 beyond the gap of every backlash mesh
+    (`BacklashGear`, with the run's b, c, phi_rel0); dissipated = integral of the loss power of every
+    SpringDamper, Clutch, Synchroniser, backlash mesh (its damping and the elastic energy the no-pulling law
+    releases) and the RoadLoad, the loss power of every drag element (acausal.library.drag, `loss_power`), the work of the
     constant idle drag (drag='constant'), and each Synchroniser's impact energy E_impact
     (plastic impacts); potential = road-load work into height (grade). residual = work - stored - dissipated
     - potential. Returns the terms and per-component dissipation."""
@@ -653,6 +797,12 @@ def energy_balance(res, m: ac.Model | None = None) -> dict:
         elif isinstance(comp, PartialDragLaw):
             loss = loss + res[f"{name}.loss_power"]
             diss_parts[name] = _integral(t, res[f"{name}.loss_power"])
+        elif isinstance(comp, BacklashGear):
+            b, c, off = (res.params[f"{name}.{p}"] for p in ("b", "c", "phi_rel0"))
+            D = res[f"{name}.backlash.phi_rel"] - off
+            stored = stored + 0.5 * c * np.maximum(np.abs(D) - b / 2, 0.0) ** 2
+            loss = loss + res[f"{name}.backlash.loss_power"]
+            diss_parts[name] = _integral(t, res[f"{name}.backlash.loss_power"])
         elif isinstance(comp, ConstantTorque):
             p = -res[f"{name}.tau"] * res[f"{name}.w"]
             loss = loss + p
