@@ -577,7 +577,10 @@ def _initial_state(scenario, shift, tr, throttle, s15, geometry, drag, T_oil, lo
         w_idle = w_o * rb
     else:
         a_idle = -T_d / J_idle_p
-        x0[f"input_shaft{k_on}.phi_rel"] = (c.J_hub * a_idle - Q_hub) / gb.c_input_shaft
+        if route:                                     # the hub's own drag and inertia: -T_down / c
+            x0[f"input_shaft{k_on}.phi_rel"] = (c.J_hub * a_idle - Q_hub) / gb.c_input_shaft
+        else:                                         # the start without backlash, as before
+            x0[f"input_shaft{k_on}.phi_rel"] = -c.J_hub * a_idle / gb.c_input_shaft
         T_sync[k_on] = 0.0
         w_idle = w_e
     T_carrier = 0.0
