@@ -60,14 +60,24 @@ with its default drag (the same record's nonlinear elements, every mesh at its i
 Modelling notes: the Synchroniser takes its blocker ring's inertia relative to the hub (library assumption);
 engaged, the ring turns with the gear and the term J_ring (a_gear - a_hub) adds a relative inertia between gear
 and synchroniser hub that the free-vibration model does not have: it lowers the highest (gear-on-sync) modes
-(measured in the tests and the report). Not modelled: engine harmonics (option `harmonics`), backlash (chapter 11,
-`dct_backlash`); the cone torque while a synchroniser synchronises does not load the mesh friction (only the
-meshed teeth's torque does: the cone phase lasts 10-15 ms).
+(measured in the tests and the report). Not modelled: engine harmonics (option `harmonics`), dog-tooth backlash
+(mesh backlash: option `backlash`; the tips with backlash: chapter 11, `dct_backlash`); the cone torque while a
+synchroniser synchronises does not load the mesh friction (only the meshed teeth's torque does: the cone phase
+lasts 10-15 ms).
 
 PLACEHOLDER DATA: the transmission record, the synchroniser geometry (acausal.models.params.synchroniser), the
 controller settings (ShiftSettings) and this model's record (acausal.models.params.shift_15dof): FOUND public
 values of other projects and INFERRED magnitudes, NOT the thesis' tables.
-Run a scenario and its report: `python -m acausal.models.dct_shift_15dof --scenario combined --shift 3-4 --out out`.
+Mesh backlash (chapter 11, `model(backlash=scale)`): the meshes of the shift's two gears become `BacklashGear`
+contacts (the backlash record `acausal.models.params.backlash`: mesh stiffness, damping, the nominal backlash times
+`scale`; add_plant's backlash option with "dog": None, the synchronisers stay), started in contact on the flank of
+their quasi-static torque (`mesh_torques`: with backlash the on-coming path's drag is walked through its path, as
+its flank depends on it); the contact changes are state events of the contacts (`contact_summary`). Dog-tooth
+backlash is not in this model: the Synchroniser's b_teeth is the dead zone of the meshing phase, not an
+elasto-backlash of the engaged teeth. The mesh loads ('transmitted') are unchanged by the backlash: they are
+loaded by the synchroniser teeth torque, which the contacts pass on.
+Run a scenario and its report: `python -m acausal.models.dct_shift_15dof --scenario combined --shift 3-4 --out out`
+(`--backlash 1` adds the run with the nominal mesh backlash against the one without).
 """
 
 from __future__ import annotations
@@ -761,8 +771,8 @@ def energy_balance(res, m: ac.Model | None = None) -> dict:
     detent potential, and the contact energy c/2 (|D| - b/2)^2 beyond the gap of every backlash mesh
     (`BacklashGear`, with the run's b, c, phi_rel0); dissipated = integral of the loss power of every
     SpringDamper, Clutch, Synchroniser, backlash mesh (its damping and the elastic energy the no-pulling law
-    releases) and the RoadLoad, the loss power of every drag element (acausal.library.drag, `loss_power`), the work of the
-    constant idle drag (drag='constant'), and each Synchroniser's impact energy E_impact
+    releases) and the RoadLoad, the loss power of every drag element (acausal.library.drag, `loss_power`), the
+    work of the constant idle drag (drag='constant'), and each Synchroniser's impact energy E_impact
     (plastic impacts); potential = road-load work into height (grade). residual = work - stored - dissipated
     - potential. Returns the terms and per-component dissipation."""
     m = res.model if m is None else m
@@ -1072,6 +1082,80 @@ def _mesh_load_section(res_t, res_s, shift, settings, eb_s) -> list:
     return lines
 
 
+def contact_summary(res, shift: str = "3-4", settings: dsc.ShiftSettings = dsc.ShiftSettings()) -> dict:
+    """Mesh contacts of a run of `model(backlash=...)` from the controller's first action (t_shift - t_prep)
+    on: element -> dict(losses, regains: counts of the located contact changes (`dct_backlash.contact_events`),
+    first_loss [s], landing [s] and flank (+1 drive / -1 coast) of the first landing on the other flank
+    (`dct_backlash.landing`), impact [N m]: the peak |contact torque| over 20 ms from that landing
+    (`dct_backlash.impact_torque`; None without a flank change), final_flank)."""
+    from acausal.models import dct_backlash as bl
+    t0 = settings.t_shift - settings.t_prep
+    out = {}
+    for e in backlash_meshes(shift):
+        ev = bl.contact_events(res, e, t0)
+        t_land = bl.landing(res, e, t0)
+        st = bl.contact_state(res, e)
+        out[e] = dict(losses=len(ev.losses), regains=len(ev.regains),
+                      first_loss=ev.losses[0] if ev.losses else None, landing=t_land,
+                      flank=None if t_land is None else int(st[np.searchsorted(res.t, t_land, side="right") - 1]),
+                      impact=bl.impact_torque(res, e, t0), final_flank=int(st[-1]))
+    return out
+
+
+def backlash_comparison(res_b, res_0, shift: str = "3-4",
+                        settings: dsc.ShiftSettings = dsc.ShiftSettings()) -> dict:
+    """Shift-quality rows of a run with mesh backlash against the same scenario without: label -> (with,
+    without, unit), the labels of `mesh_load_comparison` less the energy rows."""
+    qb, q0 = metrics(res_b, shift, settings=settings), metrics(res_0, shift, settings=settings)
+    Tb = _after(res_b, Signals(res_b)["output_torque"], settings.t_shift)
+    T0 = _after(res_0, Signals(res_0)["output_torque"], settings.t_shift)
+    rows = {"shift time": (qb.shift_time, q0.shift_time, "s"),
+            "peak output torque": (float(Tb.max()), float(T0.max()), "N m"),
+            "minimum output torque": (float(Tb.min()), float(T0.min()), "N m"),
+            "torque hole": (qb.torque_hole, q0.torque_hole, "N m"),
+            "overshoot": (qb.overshoot, q0.overshoot, "N m"),
+            "oscillation frequency after lock-up": (qb.shuffle_frequency_hz, q0.shuffle_frequency_hz, "Hz"),
+            "oscillation damping ratio (decay)": (qb.shuffle_damping_ratio, q0.shuffle_damping_ratio, "1"),
+            "oscillation amplitude": (qb.shuffle_amplitude, q0.shuffle_amplitude, "m/s^2"),
+            "peak jerk": (qb.peak_jerk, q0.peak_jerk, "m/s^3"),
+            "VDV (unweighted)": (qb.vdv, q0.vdv, "m/s^1.75")}
+    for c in qb.clutch_energy:
+        rows[f"energy {c}"] = (qb.clutch_energy[c], q0.clutch_energy[c], "J")
+    return rows
+
+
+def _backlash_section(res_b, res_0, shift, settings, scale) -> list:
+    """Markdown lines: the run with mesh backlash against the report's run without."""
+    eb = energy_balance(res_b)
+    lines = [f"## Mesh backlash ({scale:g} x the record's nominal)", "",
+             "The same scenario with the meshes of the shift's two gears as elasto-backlash contacts "
+             "(`model(backlash=...)`: the backlash record's mesh stiffness and damping, backlash scaled; started in "
+             "contact at the quasi-static preload). Dog-tooth backlash is not modelled (the Synchroniser's b_teeth "
+             "is a dead zone of the meshing, not an elasto-backlash).", "",
+             "| mesh | losses | regains | first loss [s] | landing on the other flank [s] | flank | "
+             "impact torque [N m] | flank at the end |", "|---|---:|---:|---:|---:|---:|---:|---:|"]
+    def f(x, fmt):
+        return "-" if x is None else format(x, fmt)
+    for e, c in contact_summary(res_b, shift, settings).items():
+        lines.append(f"| {e} | {c['losses']} | {c['regains']} | {f(c['first_loss'], '.4f')} | "
+                     f"{f(c['landing'], '.4f')} | {f(c['flank'], '+d')} | {f(c['impact'], '.1f')} | "
+                     f"{c['final_flank']:+d} |")
+    lines += ["", "(flank +1: drive, -1: coast; counted from the controller's first action, t_shift - t_prep.)", "",
+              "| quantity | unit | with backlash | without | difference |", "|---|---|---:|---:|---:|"]
+    for label, (x_b, x_0, unit) in backlash_comparison(res_b, res_0, shift, settings).items():
+        den, floor = max(abs(x_b), abs(x_0)), _FLOOR.get(unit, 0.0)
+        if not (np.isfinite(den) and den > 0):
+            rel = "-"
+        elif den < floor:                              # a clutch that carries nothing: no relative difference
+            rel = f"{x_b - x_0:+.3g} {unit} (both below {floor:g} {unit})"
+        else:
+            rel = f"{100 * (x_b - x_0) / den:+.2f} %"
+        lines.append(f"| {label} | {unit} | {x_b:.5g} | {x_0:.5g} | {rel} |")
+    lines += ["", f"Energy balance of the backlash run: residual {eb['residual']:.2g} J of {eb['engine_work']:.1f} J "
+              f"engine work; real-time factor {res_b.stats['real_time_factor']:.3g} ({res_b.stats['method']}).", ""]
+    return lines
+
+
 GOOD_ENOUGH = 0.10
 """Relative difference [1] below which the report calls the 4-DOF model good enough for a quantity."""
 
@@ -1129,11 +1213,13 @@ def _fmt(x):
 def report(scenario: str = "combined", shift: str = "3-4", out: str | Path = "out", *,
            sync_actuation: str = "hydraulic", throttle: float = 0.5,
            settings: dsc.ShiftSettings = dsc.ShiftSettings(), s15: Shift15Settings = SHIFT15,
-           T_oil: float | None = None, mesh_loads: str | None = None) -> Path:
+           T_oil: float | None = None, mesh_loads: str | None = None, backlash: float | None = None) -> Path:
     """Simulate a scenario and write `<out>/dct_shift_15dof_<scenario>_<from><to>.md` (+ .png): shift-quality
     metrics, the 4-DOF comparison (scenarios 'shift' and 'combined'), the pre-selection summary ('preselect',
     'combined'), the run with the other mesh-load option against this one (`mesh_load_comparison`), the energy
-    balance and the real-time factor. `mesh_loads`: the option of the report's run (default 'transmitted')."""
+    balance and the real-time factor. `mesh_loads`: the option of the report's run (default 'transmitted').
+    `backlash` (scenarios 'shift', 'combined'): also the run with mesh backlash of that scale and its section
+    (`contact_summary`, `backlash_comparison`)."""
     import matplotlib
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
@@ -1225,6 +1311,10 @@ def report(scenario: str = "combined", shift: str = "3-4", out: str | Path = "ou
             text.append("")
     res_t, res_s = (res, res_o) if mesh_loads == "transmitted" else (res_o, res)
     text += _mesh_load_section(res_t, res_s, shift, settings, energy_balance(res_s))
+    if backlash is not None and scenario != "preselect":
+        res_b = simulate(scenario, shift, sync_actuation=sync_actuation, settings=settings, s15=s15,
+                         throttle=throttle, T_oil=T_oil, mesh_loads=mesh_loads, backlash=backlash)
+        text += _backlash_section(res_b, res, shift, settings, backlash)
     text += ["## Checks", "", "Energy balance: work = stored-energy change + dissipated (+ potential); "
              "dissipated includes the drag (the drag elements' `loss_power`).", "",
              "| run | engine work [J] | actuator work [J] | stored energy change [J] | "
@@ -1295,10 +1385,17 @@ def main(argv=None) -> int:
                     "loads of the report's run (the report compares it with the other)")
     ap.add_argument("--T-oil", type=float, default=None, help="oil temperature of the drag elements [K] "
                                                               "(default 353.15)")
+    ap.add_argument("--backlash", type=float, default=None, metavar="SCALE",
+                    help="also run with mesh backlash of SCALE x the record's nominal and report it against the "
+                         "run without (scenarios shift, combined)")
     ap.add_argument("--out", default="out")
     args = ap.parse_args(argv)
     try:
         _check(args.scenario, args.shift, args.sync_actuation, args.throttle)
+        _check_backlash(args.backlash)
+        if args.backlash is not None and args.scenario == "preselect":
+            raise ModelError("dct_shift_15dof: --backlash needs scenario 'shift' or 'combined'",
+                             hint="the backlash section compares shift-quality metrics")
         _check_drag(True, args.T_oil)
         _check_mesh_loads(args.mesh_loads, True)
     except (ModelError, ParameterError) as exc:
@@ -1306,7 +1403,7 @@ def main(argv=None) -> int:
     t0 = time.perf_counter()
     path = report(args.scenario, args.shift, args.out, sync_actuation=args.sync_actuation, throttle=args.throttle,
                   mesh_loads=args.mesh_loads,
-                  T_oil=args.T_oil)
+                  T_oil=args.T_oil, backlash=args.backlash)
     text = path.read_text(encoding="utf-8")
     line = next((ln for ln in text.splitlines() if ln.startswith("Real-time factor")), "")
     print(f"{path}\n{line}\n(total {time.perf_counter() - t0:.1f} s with compilation and the 4-DOF run)")
