@@ -15,7 +15,8 @@ coast flank (after the upshift the output drives the off-going path against its 
 on-coming mesh, preloaded on its drive flank by its open clutch's drag, takes over the drive without leaving
 that flank; the impact torque grows with the backlash size; the energy balance of every run closes (contact
 energy beyond the gap and the contacts' loss power included) to the tolerance of test_dct_shift_15dof;
-after lock-up the engine runs at output speed x ratio; typed errors.
+after lock-up the engine runs at output speed x ratio; the report's backlash section and the CLI option; typed
+errors.
 """
 
 import math
@@ -255,3 +256,23 @@ def test_bad_backlash_is_a_typed_error(bad):
 def test_model_error_is_not_raised_for_valid_scales():
     for scale in (0.0, 0.5, 3):
         assert not isinstance(s15.model(scenario="shift", backlash=scale), ModelError)
+
+
+# -- report ---------------------------------------------------------------------------------------------------------
+def test_report_section_lists_the_contacts_and_the_metrics():
+    res_b, res_0 = run(1.0), plain_from_backlash_start()
+    summary = s15.contact_summary(res_b, SHIFT)
+    assert set(summary) == {MESH_A, MESH_B}
+    ev = bl.contact_events(res_b, MESH_A, SETTINGS.t_shift - SETTINGS.t_prep)
+    assert summary[MESH_A]["losses"] == len(ev.losses) > 0 and summary[MESH_A]["flank"] == -1
+    assert summary[MESH_A]["impact"] == bl.impact_torque(res_b, MESH_A, SETTINGS.t_shift - SETTINGS.t_prep)
+    assert summary[MESH_B]["losses"] == 0 and summary[MESH_B]["final_flank"] == 1
+    text = "\n".join(s15._backlash_section(res_b, res_0, SHIFT, SETTINGS, 1.0))
+    assert "| mesh3.backlash | " in text and "| mesh4.backlash | 0 | 0 |" in text
+    assert "| shift time | s |" in text and "Energy balance of the backlash run" in text
+
+
+def test_cli_rejects_bad_backlash_options():
+    for argv in (["--backlash", "-1"], ["--scenario", "preselect", "--backlash", "1"]):
+        with pytest.raises(SystemExit):
+            s15.main(argv)
