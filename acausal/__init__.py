@@ -8,7 +8,39 @@ passes and their IR) <- `simulate` (run time) <- `analysis` (linearisation, moda
 (listings, diagrams, explorer, reports) may use all of them. `api` chains the passes.
 """
 
-from . import inspection  # noqa: F401  (registers the display hooks)
+import importlib.abc as _abc
+import importlib.util as _util
+import sys as _sys
+from pathlib import Path as _Path
+
+
+class _CheckoutFinder(_abc.MetaPathFinder):
+    """`acausal.library` and `acausal.models` live in `library/` and `models/` at the repository root
+    (pyproject's package-dir); an installed package maps them. This finder, last on `sys.meta_path`, maps
+    them from a source checkout when nothing else does: `python -m pytest` at the root of a checkout whose
+    editable install points elsewhere (another clone, since moved or removed) still finds them."""
+
+    def __init__(self, dirs: dict):
+        self.dirs = dirs
+
+    def find_spec(self, name, path=None, target=None):
+        d = self.dirs.get(name)
+        if d is None:
+            return None
+        return _util.spec_from_file_location(name, d / "__init__.py", submodule_search_locations=[str(d)])
+
+
+def _map_checkout():
+    root = _Path(__file__).resolve().parent.parent
+    dirs = {f"{__name__}.{n}": root / n for n in ("library", "models")}
+    if (root / "pyproject.toml").is_file() and all((d / "__init__.py").is_file() for d in dirs.values()) \
+            and not any(isinstance(f, _CheckoutFinder) for f in _sys.meta_path):
+        _sys.meta_path.append(_CheckoutFinder(dirs))
+
+
+_map_checkout()
+
+from . import inspection  # noqa: E402, F401  (registers the display hooks)
 from ._version import __version__
 from .analysis.linear import LinearModel, find_operating_point, linearize
 from .analysis import modal  # noqa: F401  (ac.modal.compare)
