@@ -78,19 +78,37 @@ def compare(name, mod, repeat):
           flush=True)
 
 
-def evaluation_cost(name, mod):
-    """Microseconds per evaluation of [x' | guards] from the kernel, with and without hoisting."""
-    import acausal as ac
+def _evaluation_us(cm, n=20000):
+    """Microseconds per kernel evaluation of [x' | guards | relations] (torn loops included) at the nominal
+    state, or None where the kernels do not apply."""
     from numba import njit
-    from acausal.compiler import codegen
     from acausal.simulate import _jit_kernels as K
     from acausal.simulate.evaluator import RhsEvaluator, parameter_vector
     from acausal.simulate.jit import JitSegments, applicability
+    if applicability(cm) is not None:
+        return None
 
     @njit
     def loop(n, W, fin, st, st_k, st_off, st_slots, buf, out, y):
         for _ in range(n):
             K.evaluate(0.1, y, W, fin, st, st_k, st_off, st_slots, buf, out)
+
+    num = cm.numeric
+    d0 = np.concatenate([np.array(cm.runtime.discrete_start, dtype=float), np.zeros(num.n_relations)])
+    ev = RhsEvaluator(cm, parameter_vector(cm, None), {}, d0)
+    j = JitSegments(cm, ev)
+    y = np.asarray(cm.runtime.state_nominal, dtype=float).copy()
+    args = (ev.W, j.fin, j.st, j.st_k, j.st_off, j.st_slots, np.zeros(j.fin[3]), np.zeros(j.fin[2]), y)
+    loop(10, *args)
+    t0 = time.perf_counter()
+    loop(n, *args)
+    return (time.perf_counter() - t0) / n * 1e6
+
+
+def evaluation_cost(name, mod):
+    """Microseconds per evaluation of [x' | guards] from the kernel, with and without hoisting."""
+    import acausal as ac
+    from acausal.compiler import codegen
 
     real = codegen.hoist
     figs = []
@@ -100,19 +118,10 @@ def evaluation_cost(name, mod):
             cm = ac.compile_model(mod.model(), cache=False)
         finally:
             codegen.hoist = real
-        if applicability(cm) is not None:
+        us = _evaluation_us(cm)
+        if us is None:
             return
-        num = cm.numeric
-        d0 = np.concatenate([np.array(cm.runtime.discrete_start, dtype=float), np.zeros(num.n_relations)])
-        ev = RhsEvaluator(cm, parameter_vector(cm, None), {}, d0)
-        j = JitSegments(cm, ev)
-        y = np.asarray(cm.runtime.state_nominal, dtype=float).copy()
-        args = (ev.W, j.fin, j.st, j.st_k, j.st_off, j.st_slots, np.zeros(j.fin[3]), np.zeros(j.fin[2]), y)
-        loop(10, *args)
-        n = 20000
-        t0 = time.perf_counter()
-        loop(n, *args)
-        figs.append(f"{label} {(time.perf_counter() - t0) / n * 1e6:6.2f} us ({len(num.hoisted_names)} terms)")
+        figs.append(f"{label} {us:6.2f} us ({len(cm.numeric.hoisted_names)} terms)")
     print(f"  {name:28s} one evaluation: " + ", ".join(figs), flush=True)
 
 
@@ -149,15 +158,6 @@ def opt_levels(name, mod):
     """Compile CPU time and one kernel evaluation of [x' | guards | relations] with every function at LLVM
     level 0 (ACAUSAL_LLVM_OPT=0) and with the default policy (acausal.compiler.backends.llvm_opt_level)."""
     import acausal as ac
-    from numba import njit
-    from acausal.simulate import _jit_kernels as K
-    from acausal.simulate.evaluator import RhsEvaluator, parameter_vector
-    from acausal.simulate.jit import JitSegments, applicability
-
-    @njit
-    def loop(n, W, fin, st, st_k, st_off, st_slots, buf, out, y):
-        for _ in range(n):
-            K.evaluate(0.1, y, W, fin, st, st_k, st_off, st_slots, buf, out)
 
     figs = []
     for label, level in (("level 0", "0"), ("default", None)):
@@ -171,19 +171,10 @@ def opt_levels(name, mod):
             compile_cpu = time.process_time() - c0
         finally:
             os.environ.pop("ACAUSAL_LLVM_OPT", None)
-        if applicability(cm) is not None:
+        us = _evaluation_us(cm)
+        if us is None:
             return
-        num = cm.numeric
-        d0 = np.concatenate([np.array(cm.runtime.discrete_start, dtype=float), np.zeros(num.n_relations)])
-        ev = RhsEvaluator(cm, parameter_vector(cm, None), {}, d0)
-        j = JitSegments(cm, ev)
-        y = np.asarray(cm.runtime.state_nominal, dtype=float).copy()
-        args = (ev.W, j.fin, j.st, j.st_k, j.st_off, j.st_slots, np.zeros(j.fin[3]), np.zeros(j.fin[2]), y)
-        loop(10, *args)
-        n = 20000
-        t0 = time.perf_counter()
-        loop(n, *args)
-        figs.append(f"{label}: compile {compile_cpu:6.2f} s CPU, evaluation {(time.perf_counter() - t0) / n * 1e6:6.2f} us")
+        figs.append(f"{label}: compile {compile_cpu:6.2f} s CPU, evaluation {us:6.2f} us")
     print(f"  {name:28s} " + "; ".join(figs), flush=True)
 
 

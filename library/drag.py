@@ -243,12 +243,16 @@ class PartialDragLaw(Component):
         P = _Values(self, over)
         return self.law(w, P, self._oil(P))
 
+    def _law_arguments(self) -> list:
+        """Names of the law's arguments after w: the parameters."""
+        return list(self.declarations(Parameter))
+
     def _functions(self):
         """(tau, dtau/dw) as float functions of (w, *parameter values), from the law with symbolic parameters
         (numbers substituted into sympy would be distributed over sums and cancel; cached per class)."""
         cls = type(self)
         if "_law_functions" not in cls.__dict__:
-            names = list(self.declarations(Parameter))
+            names = self._law_arguments()
             syms = {k: sympy.Symbol(k, positive=True) for k in names}    # parameters >= 0
             w = sympy.Symbol("w", real=True)
             P = type("P", (), syms)
@@ -473,18 +477,8 @@ class GearMeshFrictionTransmitted(GearMeshFriction):
     def equations(self):
         return [*super().equations(), Eq(self.T_load, sqrt((self.k_in * self.T_in) ** 2 + self.T_idle ** 2))]
 
-    def _functions(self):
-        cls = type(self)
-        if "_law_functions" not in cls.__dict__:
-            names = [*self.declarations(Parameter), "T_load"]
-            syms = {k: sympy.Symbol(k, positive=True) for k in names}
-            w = sympy.Symbol("w", real=True)
-            P = type("P", (), syms)
-            expr = self.law(w, P, self._oil(P))
-            args = (w, *syms.values())
-            cls._law_functions = (names, sympy.lambdify(args, expr, "math"),
-                                  sympy.lambdify(args, sympy.diff(expr, w), "math"))
-        return cls._law_functions
+    def _law_arguments(self) -> list:
+        return [*self.declarations(Parameter), "T_load"]     # the load is a run-time variable here
 
     def _evaluate(self, which: int, w_rel, T_oil, params):
         if "T_load" not in params:

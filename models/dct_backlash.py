@@ -1151,6 +1151,25 @@ def _fmt(x, f="{:.4g}"):
     return "-" if x is None or (isinstance(x, float) and not math.isfinite(x)) else f.format(x)
 
 
+#: the report tables' last rows (both plants): shuffle, energy balance, solver
+_TAIL_ROWS = [("shuffle frequency [Hz]", lambda s: s["shuffle"]["frequency"]),
+              ("shuffle damping ratio", lambda s: s["shuffle"]["damping ratio"]),
+              ("shuffle amplitude [N m]", lambda s: s["shuffle"]["amplitude"]),
+              ("energy: engine work [J]", lambda s: s["energy"]["work"]),
+              ("energy: stored change [J]", lambda s: s["energy"]["stored"]),
+              ("energy: dissipated [J]", lambda s: s["energy"]["dissipated"]),
+              ("energy: of it by the drag elements [J]", lambda s: s["energy"]["drag"]),
+              ("energy: residual [J]", lambda s: s["energy"]["residual"]),
+              ("solver steps (RK45)", lambda s: s["stats"]["nsteps"]),
+              ("simulation wall time, this run [s]", lambda s: s["stats"]["wall_time"])]
+
+
+def _table_rows(rows, summ, results) -> list:
+    """Markdown rows `| label | value per case |` of (label, summary -> value) pairs."""
+    return [f"| {lab} | " + " | ".join(v if isinstance(v := fn(summ[c]), str) else _fmt(v) for c in results) + " |"
+            for lab, fn in rows]
+
+
 def report(out: str | Path = "out", scenarios=SCENARIOS, *, rec: BacklashRecord = BACKLASH,
            tr: Transmission = TRANSMISSION, sizes=None, scheduler="serial", plants=PLANTS) -> Path:
     """Simulate every scenario without backlash (the plain model) and with the record's backlash, and the
@@ -1202,19 +1221,8 @@ def report(out: str | Path = "out", scenarios=SCENARIOS, *, rec: BacklashRecord 
             rows.append((f"contact losses / regains {e}",
                          lambda s, e=e: (f"{len(s['contacts'][e].losses)} / {len(s['contacts'][e].regains)}"
                                          if s["contacts"] else None)))
-        rows += [("shuffle frequency [Hz]", lambda s: s["shuffle"]["frequency"]),
-                 ("shuffle damping ratio", lambda s: s["shuffle"]["damping ratio"]),
-                 ("shuffle amplitude [N m]", lambda s: s["shuffle"]["amplitude"]),
-                 ("energy: engine work [J]", lambda s: s["energy"]["work"]),
-                 ("energy: stored change [J]", lambda s: s["energy"]["stored"]),
-                 ("energy: dissipated [J]", lambda s: s["energy"]["dissipated"]),
-                 ("energy: of it by the drag elements [J]", lambda s: s["energy"]["drag"]),
-                 ("energy: residual [J]", lambda s: s["energy"]["residual"]),
-                 ("solver steps (RK45)", lambda s: s["stats"]["nsteps"]),
-                 ("simulation wall time, this run [s]", lambda s: s["stats"]["wall_time"])]
-        for lab, fn in rows:
-            text.append(f"| {lab} | " + " | ".join(v if isinstance(v := fn(summ[c]), str) else _fmt(v)
-                                                   for c in results) + " |")
+        rows += _TAIL_ROWS
+        text += _table_rows(rows, summ, results)
         text.append("")
         if f_cf is not None:
             text += [f"Closed-form shuffle frequency (undamped lumped chain of the record, gear {rec.gear}, "
@@ -1316,19 +1324,8 @@ def _report_15dof(out: Path, scenarios, *, rec: BacklashRecord, tr: Transmission
         rows += [(f"contact losses / regains {e}",
                   lambda s, e=e: (f"{len(s['contacts'][e].losses)} / {len(s['contacts'][e].regains)}"
                                   if s["contacts"] else None)) for e in names]
-        rows += [("shuffle frequency [Hz]", lambda s: s["shuffle"]["frequency"]),
-                 ("shuffle damping ratio", lambda s: s["shuffle"]["damping ratio"]),
-                 ("shuffle amplitude [N m]", lambda s: s["shuffle"]["amplitude"]),
-                 ("energy: engine work [J]", lambda s: s["energy"]["work"]),
-                 ("energy: stored change [J]", lambda s: s["energy"]["stored"]),
-                 ("energy: dissipated [J]", lambda s: s["energy"]["dissipated"]),
-                 ("energy: of it by the drag elements [J]", lambda s: s["energy"]["drag"]),
-                 ("energy: residual [J]", lambda s: s["energy"]["residual"]),
-                 ("solver steps (RK45)", lambda s: s["stats"]["nsteps"]),
-                 ("simulation wall time, this run [s]", lambda s: s["stats"]["wall_time"])]
-        for lab, fn in rows:
-            text.append(f"| {lab} | " + " | ".join(v if isinstance(v := fn(summ[c]), str) else _fmt(v)
-                                                   for c in results) + " |")
+        rows += _TAIL_ROWS
+        text += _table_rows(rows, summ, results)
         text.append("")
         fig, axes = plt.subplots(4, 1, figsize=(8, 10), sharex=True)
         g = rec.gear

@@ -1001,20 +1001,7 @@ def comparison(res15, res4, shift: str = "3-4", settings: dsc.ShiftSettings = ds
     q15, q4 = metrics(res15, shift, settings=settings), dsc.metrics(res4, shift, settings=settings)
     T15 = _after(res15, Signals(res15)["output_torque"], settings.t_shift)
     T4 = _after(res4, -np.asarray(res4["driveline.tau"]), settings.t_shift)
-    rows = {"shift time": (q15.shift_time, q4.shift_time, "s"),
-            "peak output torque": (float(T15.max()), float(T4.max()), "N m"),
-            "minimum output torque": (float(T15.min()), float(T4.min()), "N m"),
-            "output torque before / after (mean)": ((q15.output_torque_pre, q15.output_torque_post),
-                                                    (q4.output_torque_pre, q4.output_torque_post), "N m"),
-            "torque hole": (q15.torque_hole, q4.torque_hole, "N m"),
-            "overshoot": (q15.overshoot, q4.overshoot, "N m"),
-            "oscillation frequency after lock-up": (q15.shuffle_frequency_hz, q4.shuffle_frequency_hz, "Hz"),
-            "oscillation damping ratio (decay)": (q15.shuffle_damping_ratio, q4.shuffle_damping_ratio, "1"),
-            "oscillation amplitude": (q15.shuffle_amplitude, q4.shuffle_amplitude, "m/s^2"),
-            "peak jerk": (q15.peak_jerk, q4.peak_jerk, "m/s^3"),
-            "VDV (unweighted)": (q15.vdv, q4.vdv, "m/s^1.75")}
-    for c in q15.clutch_energy:
-        rows[f"energy {c}"] = (q15.clutch_energy[c], q4.clutch_energy[c], "J")
+    rows = _metric_rows(q15, q4, T15, T4, levels="pair")
     return dict(rows=rows, q15=q15, q4=q4)
 
 
@@ -1027,6 +1014,38 @@ def mesh_friction_energy(res, m: ac.Model | None = None) -> float:
                if f"drag_{s.name}" in m.components)
 
 
+def _metric_rows(qa, qb, Ta, Tb, *, levels: str | None) -> dict:
+    """label -> (a, b, unit) of the shift-quality metrics qa, qb of two runs and their output torques Ta, Tb
+    after the shift command. The mean output torque before and after the shift: two rows (levels="mean"),
+    one row of (before, after) pairs ("pair") or none (None)."""
+    rows = {"shift time": (qa.shift_time, qb.shift_time, "s"),
+            "peak output torque": (float(Ta.max()), float(Tb.max()), "N m"),
+            "minimum output torque": (float(Ta.min()), float(Tb.min()), "N m")}
+    if levels == "mean":
+        rows["output torque before the shift (mean)"] = (qa.output_torque_pre, qb.output_torque_pre, "N m")
+        rows["output torque after the shift (mean)"] = (qa.output_torque_post, qb.output_torque_post, "N m")
+    elif levels == "pair":
+        rows["output torque before / after (mean)"] = ((qa.output_torque_pre, qa.output_torque_post),
+                                                       (qb.output_torque_pre, qb.output_torque_post), "N m")
+    rows.update({"torque hole": (qa.torque_hole, qb.torque_hole, "N m"),
+                 "overshoot": (qa.overshoot, qb.overshoot, "N m"),
+                 "oscillation frequency after lock-up": (qa.shuffle_frequency_hz, qb.shuffle_frequency_hz, "Hz"),
+                 "oscillation damping ratio (decay)": (qa.shuffle_damping_ratio, qb.shuffle_damping_ratio, "1"),
+                 "oscillation amplitude": (qa.shuffle_amplitude, qb.shuffle_amplitude, "m/s^2"),
+                 "peak jerk": (qa.peak_jerk, qb.peak_jerk, "m/s^3"),
+                 "VDV (unweighted)": (qa.vdv, qb.vdv, "m/s^1.75")})
+    for c in qa.clutch_energy:
+        rows[f"energy {c}"] = (qa.clutch_energy[c], qb.clutch_energy[c], "J")
+    return rows
+
+
+def _both_rows(res_a, res_b, shift, settings, levels):
+    """`_metric_rows` of two 15-DOF runs."""
+    return _metric_rows(metrics(res_a, shift, settings=settings), metrics(res_b, shift, settings=settings),
+                        _after(res_a, Signals(res_a)["output_torque"], settings.t_shift),
+                        _after(res_b, Signals(res_b)["output_torque"], settings.t_shift), levels=levels)
+
+
 def mesh_load_comparison(res_t, res_s, shift: str = "3-4",
                          settings: dsc.ShiftSettings = dsc.ShiftSettings()) -> dict:
     """The shift metrics and the drag energy of two runs of one scenario, the first with the transmitted mesh
@@ -1035,23 +1054,7 @@ def mesh_load_comparison(res_t, res_s, shift: str = "3-4",
     'mesh friction energy' [J]. A 'preselect' run has only the energy rows."""
     rows = {}
     if (getattr(res_t, "scenario", None) or {}).get("scenario") != "preselect":
-        qt, qs = metrics(res_t, shift, settings=settings), metrics(res_s, shift, settings=settings)
-        Tt = _after(res_t, Signals(res_t)["output_torque"], settings.t_shift)
-        Ts = _after(res_s, Signals(res_s)["output_torque"], settings.t_shift)
-        rows = {"shift time": (qt.shift_time, qs.shift_time, "s"),
-                "peak output torque": (float(Tt.max()), float(Ts.max()), "N m"),
-                "minimum output torque": (float(Tt.min()), float(Ts.min()), "N m"),
-                "output torque before the shift (mean)": (qt.output_torque_pre, qs.output_torque_pre, "N m"),
-                "output torque after the shift (mean)": (qt.output_torque_post, qs.output_torque_post, "N m"),
-                "torque hole": (qt.torque_hole, qs.torque_hole, "N m"),
-                "overshoot": (qt.overshoot, qs.overshoot, "N m"),
-                "oscillation frequency after lock-up": (qt.shuffle_frequency_hz, qs.shuffle_frequency_hz, "Hz"),
-                "oscillation damping ratio (decay)": (qt.shuffle_damping_ratio, qs.shuffle_damping_ratio, "1"),
-                "oscillation amplitude": (qt.shuffle_amplitude, qs.shuffle_amplitude, "m/s^2"),
-                "peak jerk": (qt.peak_jerk, qs.peak_jerk, "m/s^3"),
-                "VDV (unweighted)": (qt.vdv, qs.vdv, "m/s^1.75")}
-        for c in qt.clutch_energy:
-            rows[f"energy {c}"] = (qt.clutch_energy[c], qs.clutch_energy[c], "J")
+        rows = _both_rows(res_t, res_s, shift, settings, "mean")
     rows["drag energy (all elements)"] = (drag_energy(res_t), drag_energy(res_s), "J")
     rows["mesh friction energy"] = (mesh_friction_energy(res_t), mesh_friction_energy(res_s), "J")
     return rows
@@ -1105,23 +1108,9 @@ def contact_summary(res, shift: str = "3-4", settings: dsc.ShiftSettings = dsc.S
 def backlash_comparison(res_b, res_0, shift: str = "3-4",
                         settings: dsc.ShiftSettings = dsc.ShiftSettings()) -> dict:
     """Shift-quality rows of a run with mesh backlash against the same scenario without: label -> (with,
-    without, unit), the labels of `mesh_load_comparison` less the energy rows."""
-    qb, q0 = metrics(res_b, shift, settings=settings), metrics(res_0, shift, settings=settings)
-    Tb = _after(res_b, Signals(res_b)["output_torque"], settings.t_shift)
-    T0 = _after(res_0, Signals(res_0)["output_torque"], settings.t_shift)
-    rows = {"shift time": (qb.shift_time, q0.shift_time, "s"),
-            "peak output torque": (float(Tb.max()), float(T0.max()), "N m"),
-            "minimum output torque": (float(Tb.min()), float(T0.min()), "N m"),
-            "torque hole": (qb.torque_hole, q0.torque_hole, "N m"),
-            "overshoot": (qb.overshoot, q0.overshoot, "N m"),
-            "oscillation frequency after lock-up": (qb.shuffle_frequency_hz, q0.shuffle_frequency_hz, "Hz"),
-            "oscillation damping ratio (decay)": (qb.shuffle_damping_ratio, q0.shuffle_damping_ratio, "1"),
-            "oscillation amplitude": (qb.shuffle_amplitude, q0.shuffle_amplitude, "m/s^2"),
-            "peak jerk": (qb.peak_jerk, q0.peak_jerk, "m/s^3"),
-            "VDV (unweighted)": (qb.vdv, q0.vdv, "m/s^1.75")}
-    for c in qb.clutch_energy:
-        rows[f"energy {c}"] = (qb.clutch_energy[c], q0.clutch_energy[c], "J")
-    return rows
+    without, unit): the rows of `mesh_load_comparison` without the mean output torque levels and the energy
+    rows."""
+    return _both_rows(res_b, res_0, shift, settings, None)
 
 
 def _backlash_section(res_b, res_0, shift, settings, scale) -> list:

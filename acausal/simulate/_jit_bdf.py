@@ -181,46 +181,19 @@ def _stage_jacobian(v, sj, J):
                     if g != 0.0:
                         for j in range(n):
                             X[i, j] += g * Zx[k, j]
-        # solve G Z = X (partial pivoting), Zx[zr] = -Z
-        singular = False
-        for c in range(m):
-            p = c
-            best = abs(G[c, c])
-            for r in range(c + 1, m):
-                if abs(G[r, c]) > best:
-                    best = abs(G[r, c])
-                    p = r
-            if G[p, c] == 0.0:
-                singular = True
-                break
-            if p != c:
-                for j in range(m):
-                    tmp = G[c, j]
-                    G[c, j] = G[p, j]
-                    G[p, j] = tmp
-                for j in range(n):
-                    tmp = X[c, j]
-                    X[c, j] = X[p, j]
-                    X[p, j] = tmp
-            for r in range(c + 1, m):
-                f = G[r, c] / G[c, c]
-                if f != 0.0:
-                    for j in range(c, m):
-                        G[r, j] -= f * G[c, j]
-                    for j in range(n):
-                        X[r, j] -= f * X[c, j]
-        for i in range(m - 1, -1, -1):
-            row = sj[zr + i]
-            if singular:
-                Zx[row, :] = np.nan
-                continue
-            for j in range(n):
-                acc = X[i, j]
-                for k in range(i + 1, m):
-                    acc -= G[i, k] * X[k, j]
-                X[i, j] = acc / G[i, i]
-            for j in range(n):
-                Zx[row, j] = -X[i, j]
+        # G Z = X by `_lu` (partial pivoting), Zx[zr] = -Z
+        piv = np.empty(m, dtype=np.int64)
+        nzm = np.empty((m, m), dtype=np.int64)
+        cntm = np.empty((m, 2), dtype=np.int64)
+        singular = not _lu(G, piv, nzm, cntm)
+        col = np.empty(m)
+        for j in range(n):
+            for i in range(m):
+                col[i] = X[i, j]
+            if not singular:
+                _lu_solve(G, piv, nzm, cntm, col)
+            for i in range(m):
+                Zx[sj[zr + i], j] = np.nan if singular else -col[i]
     J[:] = 0.0
     fx, nfx, fz, nfz = sj[2], sj[3], sj[4 + 8 * nb], sj[5 + 8 * nb]
     for e in range(nfx):

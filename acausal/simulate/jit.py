@@ -162,6 +162,19 @@ def _pack_stage_jacobian(sj_fun):
     return max(n_parts, 1), np.array(hdr + data, dtype=np.int64)
 
 
+def _segment_arrays(y0, atol, guards, t_eval):
+    """The kernels' inputs of one segment: the state, atol per state, the guards' slots, start offsets,
+    values at exactly 0 and directions, and the output times (empty: every step)."""
+    y = np.array(y0, dtype=float)
+    atol = np.ascontiguousarray(np.broadcast_to(np.asarray(atol, dtype=float), (y.size,)))
+    gk = np.array([g.slot for g in guards], dtype=np.int64)
+    gv0 = np.array([g.v0 for g in guards], dtype=float)
+    gz = np.array([g.zero for g in guards], dtype=float)
+    gdir = np.array([g.direction for g in guards], dtype=float)
+    te = np.zeros(0) if t_eval is None else np.ascontiguousarray(t_eval, dtype=float)
+    return y, atol, gk, gv0, gz, gdir, te
+
+
 class JitSegments:
     """A `solve_segment` stand-in bound to one model evaluator (`RhsEvaluator`): same arguments, same result
     fields. It runs the kernel when every terminal event is a guard of the event loop (with `slot`, `v0`,
@@ -261,14 +274,8 @@ class JitSegments:
         K = _bdf_kernels()
         jac, sj, jrows, jcols, jgroup, n_groups = self._jacobian()
         t0, t1 = float(t_span[0]), float(t_span[1])
-        y = np.array(y0, dtype=float)
+        y, atol, gk, gv0, gz, gdir, te = _segment_arrays(y0, atol, guards, t_eval)
         n = y.size
-        atol = np.ascontiguousarray(np.broadcast_to(np.asarray(atol, dtype=float), (n,)))
-        gk = np.array([g.slot for g in guards], dtype=np.int64)
-        gv0 = np.array([g.v0 for g in guards], dtype=float)
-        gz = np.array([g.zero for g in guards], dtype=float)
-        gdir = np.array([g.direction for g in guards], dtype=float)
-        te = np.zeros(0) if t_eval is None else np.ascontiguousarray(t_eval, dtype=float)
         cap = max(te.size + 1, 1) if te.size else 512
         T = np.empty(cap)
         Y = np.empty((cap, n))
@@ -304,14 +311,8 @@ class JitSegments:
     def _kernel(self, t_span, y0, rtol, atol, max_step, guards, t_eval):
         K = _kernels()
         t0, t1 = float(t_span[0]), float(t_span[1])
-        y = np.array(y0, dtype=float)
+        y, atol, gk, gv0, gz, gdir, te = _segment_arrays(y0, atol, guards, t_eval)
         n = y.size
-        atol = np.ascontiguousarray(np.broadcast_to(np.asarray(atol, dtype=float), (n,)))
-        gk = np.array([g.slot for g in guards], dtype=np.int64)
-        gv0 = np.array([g.v0 for g in guards], dtype=float)
-        gz = np.array([g.zero for g in guards], dtype=float)
-        gdir = np.array([g.direction for g in guards], dtype=float)
-        te = np.zeros(0) if t_eval is None else np.ascontiguousarray(t_eval, dtype=float)
         cap = max(te.size, 1) if te.size else 512
         T = np.empty(cap)
         Y = np.empty((cap, n))
