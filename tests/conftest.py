@@ -2,6 +2,10 @@
 
 `ACAUSAL_CACHE_DIR` is set before any test module is imported, so no test ever reads or writes
 `~/.cache/acausal`; the folder is removed when the session ends.
+
+The repository root is put first on `PYTHONPATH` for the session, so that the fresh processes some tests
+start (the console script, dask workers) import the checkout under test, as this process does, whatever
+clone an installed copy of the package points at.
 """
 
 import contextlib
@@ -14,16 +18,24 @@ import pytest
 
 _CACHE_DIR = None
 _OLD_VALUE = None
+_OLD_PYTHONPATH = None
+_ROOT = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
 
 
 def pytest_configure(config):
-    global _CACHE_DIR, _OLD_VALUE
+    global _CACHE_DIR, _OLD_VALUE, _OLD_PYTHONPATH
+    _OLD_PYTHONPATH = os.environ.get("PYTHONPATH")
+    os.environ["PYTHONPATH"] = os.pathsep.join([_ROOT] + ([_OLD_PYTHONPATH] if _OLD_PYTHONPATH else []))
     _OLD_VALUE = os.environ.get("ACAUSAL_CACHE_DIR")
     _CACHE_DIR = tempfile.mkdtemp(prefix="acausal-test-cache-")
     os.environ["ACAUSAL_CACHE_DIR"] = _CACHE_DIR
 
 
 def pytest_unconfigure(config):
+    if _OLD_PYTHONPATH is None:
+        os.environ.pop("PYTHONPATH", None)
+    else:
+        os.environ["PYTHONPATH"] = _OLD_PYTHONPATH
     if _OLD_VALUE is None:
         os.environ.pop("ACAUSAL_CACHE_DIR", None)
     else:
