@@ -212,6 +212,55 @@ class _Guard:
         return v if v != 0.0 else self.zero
 
 
+class _GuardSet:
+    """The terminal event functions of one segment (`HybridRunner._guard_functions`), followed by any
+    non-terminal ones (`others`: step counters, the progress probe). A sequence of event functions for the
+    Python solvers, whose `_Guard` objects are built only when one is asked for; and the same guards as the
+    arrays `arrays` = (slots, v0s, zeros, directions), int64 / float64, which the compiled segment kernels
+    read directly (`jit.JitSegments`). `h`, `j`: each guard's component index and guard number (or "rel"
+    and the relation number); `values`: their shared evaluator (`_vector_evaluator`)."""
+
+    __slots__ = ("_full", "arrays", "h", "j", "values", "others", "_n", "_items")
+
+    def __init__(self, full, arrays, h, j, values, others=()):
+        self._full, self.arrays, self.h, self.j, self.values = full, arrays, h, j, values
+        self.others = list(others)
+        self._n = len(arrays[0])
+        self._items = None
+
+    @property
+    def n_terminal(self) -> int:
+        return self._n
+
+    def _guard(self, i):
+        k, v0, z, dr = (a[i] for a in self.arrays)
+        return _Guard(self._full, int(k), float(v0), float(z), float(dr), self.h[i], self.j[i], self.values, i)
+
+    def _list(self):
+        if self._items is None:
+            self._items = [self._guard(i) for i in range(self._n)] + self.others
+        return self._items
+
+    def __len__(self):
+        return self._n + len(self.others)
+
+    def __iter__(self):
+        return iter(self._list())
+
+    def __getitem__(self, i):
+        if self._items is None and isinstance(i, int) and 0 <= i < self._n:
+            return self._guard(i)
+        return self._list()[i]
+
+    def __add__(self, more):
+        """The same guards (the same objects, where they were built) with the event functions `more`
+        appended to `others`."""
+        out = _GuardSet(self._full, self.arrays, self.h, self.j, self.values, self.others + list(more))
+        if self._items is not None:
+            out._items = self._items[:self._n] + out.others
+        return out
+
+
 class HybridRunner:
     """Runs one simulation of a compiled model (see simulate.simulate)."""
 
@@ -635,8 +684,7 @@ class HybridRunner:
             te = np.union1d(self.t_eval[(self.t_eval >= t) & (self.t_eval <= seg_end)], [seg_end])
             counter = _StepCounter()           # with output points, len(sol.t) does not count steps
             gfuns = gfuns + [counter]
-        guards = [g for g in gfuns if getattr(g, "terminal", False)]
-        sample = bool(guards)          # every step is also sampled inside (acausal.simulate.crossings)
+        sample = gfuns.n_terminal > 0          # every step is also sampled inside (acausal.simulate.crossings)
         sol = (self.segment_solver or integrate)(rhs, (t, seg_end), x, method=method, rtol=self.rtol,
                                                  atol=self.atol, max_step=self.max_step, events=gfuns,
                                                  t_eval=te, sample_guards=sample, **opts)
@@ -658,7 +706,7 @@ class HybridRunner:
             # terminal event: the crossing point
             k_ev = next(i for i, tt in enumerate(sol.t_events) if len(tt))
             t_hit = float(sol.t_events[k_ev][0])
-            fired = (gfuns[k_ev].h, gfuns[k_ev].j)
+            fired = (gfuns.h[k_ev], gfuns.j[k_ev])
             if te is not None:
                 keep = ts < t_hit
                 ts, xs = ts[keep], xs[keep]
@@ -790,16 +838,15 @@ class HybridRunner:
             "direction": np.concatenate([np.ones(n_mode), np.where(true_side, 1.0, -1.0)]),
             "true_side": true_side,
         }
-        plan["slot_list"] = plan["slots"].tolist()
-        plan["zero_list"] = plan["zero"].tolist()
-        plan["direction_list"] = plan["direction"].tolist()
+        plan["slots64"] = plan["slots"].astype(np.int64)
         memo[key] = plan
         return plan
 
     def _guard_functions(self, d, t0=None, x0=None):
-        """The terminal event functions of one segment in modes d: every active mode guard, then every
-        relation's guard, each g(t, x) -> float reading one entry of the model's [x' | guards | relations]
-        vector (`ev.full`).
+        """The terminal event functions of one segment in modes d (a `_GuardSet`): every active mode guard,
+        then every relation's guard, each g(t, x) -> float reading one entry of the model's
+        [x' | guards | relations] vector (`ev.full`); the compiled kernels read the same guards as arrays
+        (`_GuardSet.arrays`), and no function object is made unless a Python solver asks for it.
 
         Each function (a `_Guard`) carries what it computes as data: `slot` (its index into that vector), `v0`
         (the offset subtracted from it), `zero` (what it returns where its value is exactly 0), `direction`,
@@ -873,8 +920,7 @@ class HybridRunner:
             ts = plan["true_side"]
             v0s[n_mode:] = np.where((ts & (s0 > 0.0)) | (~ts & (s0 < 0.0)), s0, 0.0)
         values = _vector_evaluator(full, None, slots=slots, v0s=v0s, zeros=plan["zero"])
-        return [_Guard(full, k, v0, z, dr, h, j, values, i) for i, (k, v0, z, dr, h, j) in enumerate(zip(
-            plan["slot_list"], v0s.tolist(), plan["zero_list"], plan["direction_list"], plan["h"], plan["j"]))]
+        return _GuardSet(full, (plan["slots64"], v0s, plan["zero"], plan["direction"]), plan["h"], plan["j"], values)
 
     def _draw_progress(self, t, t0, t1):
         frac = (t - t0) / (t1 - t0) if t1 > t0 else 1.0

@@ -162,17 +162,28 @@ def _pack_stage_jacobian(sj_fun):
     return max(n_parts, 1), np.array(hdr + data, dtype=np.int64)
 
 
+def _guard_arrays(guards):
+    """(slots, start offsets, values at exactly 0, directions) of the guards: the event loop's own arrays
+    (`events._GuardSet.arrays`) or read from guard objects with `slot`, `v0`, `zero`, `direction`."""
+    if isinstance(guards, tuple):
+        return guards
+    return (np.array([g.slot for g in guards], dtype=np.int64), np.array([g.v0 for g in guards], dtype=float),
+            np.array([g.zero for g in guards], dtype=float), np.array([g.direction for g in guards], dtype=float))
+
+
 def _segment_arrays(y0, atol, guards, t_eval):
     """The kernels' inputs of one segment: the state, atol per state, the guards' slots, start offsets,
-    values at exactly 0 and directions, and the output times (empty: every step)."""
+    values at exactly 0 and directions (`_guard_arrays`), and the output times (empty: every step)."""
     y = np.array(y0, dtype=float)
-    atol = np.ascontiguousarray(np.broadcast_to(np.asarray(atol, dtype=float), (y.size,)))
-    gk = np.array([g.slot for g in guards], dtype=np.int64)
-    gv0 = np.array([g.v0 for g in guards], dtype=float)
-    gz = np.array([g.zero for g in guards], dtype=float)
-    gdir = np.array([g.direction for g in guards], dtype=float)
-    te = np.zeros(0) if t_eval is None else np.ascontiguousarray(t_eval, dtype=float)
+    atol = np.asarray(atol, dtype=float)
+    atol = np.full(y.size, float(atol)) if atol.ndim == 0 else np.ascontiguousarray(
+        np.broadcast_to(atol, (y.size,)))
+    gk, gv0, gz, gdir = _guard_arrays(guards)
+    te = _NO_OUTPUT if t_eval is None else np.ascontiguousarray(t_eval, dtype=float)
     return y, atol, gk, gv0, gz, gdir, te
+
+
+_NO_OUTPUT = np.zeros(0)
 
 
 class JitSegments:
@@ -194,13 +205,18 @@ class JitSegments:
 
     def __call__(self, fun, t_span, y0, method="RK45", *, rtol=1e-3, atol=1e-6, max_step=np.inf, events=None,
                  t_eval=None, sample_guards=False, **options):
-        events = list(events or ())
-        guards = [g for g in events if getattr(g, "terminal", False)]
-        others = [g for g in events if not getattr(g, "terminal", False)]
+        arrays = getattr(events, "arrays", None)
+        if arrays is not None:                 # the event loop's guards (events._GuardSet), then the others
+            guards, others, n_guards = arrays, events.others, events.n_terminal
+        else:
+            events = list(events or ())
+            guards = [g for g in events if getattr(g, "terminal", False)]
+            others = [g for g in events if not getattr(g, "terminal", False)]
+            n_guards = len(guards)
         bdf = _is_bdf(method)
-        if ((method != "RK45" and not bdf) or (guards and not sample_guards)
+        if ((method != "RK45" and not bdf) or (n_guards and not sample_guards)
                 or (bdf and set(options) - {"jac_pattern", "jac_values"})
-                or not all(hasattr(g, "slot") for g in guards)
+                or (arrays is None and not all(hasattr(g, "slot") for g in guards))
                 or not all(hasattr(g, "calls") for g in others)):      # step counters (events._StepCounter)
             return self._python(fun, t_span, y0, method, rtol, atol, max_step, events, t_eval, sample_guards,
                                 options)
@@ -222,7 +238,7 @@ class JitSegments:
         t_events = [none] * len(events)
         y_events = [none_y] * len(events)
         if status == 1:
-            k = events.index(guards[fired])
+            k = fired if arrays is not None else events.index(guards[fired])
             t_events[k] = np.array([t_hit])
             y_events[k] = np.array([y_hit])
         message = {0: "The solver successfully reached the end of the integration interval.",
