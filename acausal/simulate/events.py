@@ -896,17 +896,20 @@ class HybridRunner:
             sv = start[slots]
             # a mode guard that starts the segment a round-off above 0 (a stuck element held at exactly its
             # capacity) is measured from there: it fires when it keeps rising, not never
-            for i in np.flatnonzero(sv[:n_mode] > 0.0):
-                a, b = plan["groups"][i]
-                if sv[i] <= 1e-9 * max(1.0, float(np.max(np.abs(start[a:b])))):
-                    v0s[i] = sv[i]
+            svm = sv[:n_mode].tolist()
+            for i, v in enumerate(svm):
+                if v > 0.0:
+                    a, b = plan["groups"][i]
+                    if v <= 1e-9 * max(1.0, float(np.max(np.abs(start[a:b])))):
+                        v0s[i] = v
             # a mode guard of a component that changed mode at the instant this segment starts from, exactly
             # at 0 there and still exactly there over the next instant (a friction element that broke away
             # but slides at zero speed at its limit, held at rest by another element of a rank-deficient
             # stuck group), is measured from a round-off above 0: the dense output's round-off (1e-20) is not
             # a crossing, a real motion is
             moved = getattr(self, "_moved", ())
-            rest = np.array([i for i in np.flatnonzero(sv[:n_mode] == 0.0) if plan["h"][i] in moved], dtype=np.intp)
+            rest = np.array([i for i, v in enumerate(svm) if v == 0.0 and plan["h"][i] in moved] if moved else (),
+                            dtype=np.intp)
             if rest.size:
                 h = 1e-7 * max(1.0, abs(t0))
                 later = ev.full(t0 + h, x0 + h * start[:self.n])[slots[rest]]
@@ -916,9 +919,10 @@ class HybridRunner:
             # A relation toggled at its crossing can start the segment a round-off away on the side it just
             # left. Measured from that start value, a guard that keeps moving the wrong way crosses at once
             # (so a sliding mode shows up as chattering instead of passing unnoticed).
-            s0 = sv[n_mode:]
-            ts = plan["true_side"]
-            v0s[n_mode:] = np.where((ts & (s0 > 0.0)) | (~ts & (s0 < 0.0)), s0, 0.0)
+            if self.n_rel:
+                s0 = sv[n_mode:]
+                ts = plan["true_side"]
+                v0s[n_mode:] = np.where((ts & (s0 > 0.0)) | (~ts & (s0 < 0.0)), s0, 0.0)
         values = _vector_evaluator(full, None, slots=slots, v0s=v0s, zeros=plan["zero"])
         return _GuardSet(full, (plan["slots64"], v0s, plan["zero"], plan["direction"]), plan["h"], plan["j"], values)
 
