@@ -11,6 +11,7 @@ import gc
 import time as _time
 
 from .compiler import cache as _cache
+from .compiler.backends import LazyFunction
 from .compiler.aliases import eliminate_aliases
 from .compiler.codegen import generate
 from .compiler.compiled import CompiledModel, runtime_of
@@ -95,6 +96,7 @@ def _compile(model, inputs, cache, cache_dir) -> CompiledModel:
                 _check_params(model.name, decls, defaults, runtime.parameters)
                 timings["cache_load"] = _time.perf_counter() - t1
                 timings["total"] = _time.perf_counter() - t0
+                _restore_when_compiled(key, hit, cache_dir)
                 return CompiledModel(model.name, None, None, None, None, hit["numeric"], defaults, decls,
                                      timings, True, runtime=runtime,
                                      loader=lambda: _cache.load(key, cache_dir, part="stages"))
@@ -115,10 +117,20 @@ def _compile(model, inputs, cache, cache_dir) -> CompiledModel:
     timings["total"] = _time.perf_counter() - t0
     if cache and key is not None:
         s = _time.perf_counter()
-        _cache.store(key, {"runtime": runtime_of(red), "numeric": num}, cache_dir,
+        main = {"runtime": runtime_of(red), "numeric": num}
+        _cache.store(key, main, cache_dir,
                      stages={"flat": flat, "flat_aliased": flat_a, "structure": sa, "reduced": red})
+        _restore_when_compiled(key, main, cache_dir)
         timings["cache_store"] = _time.perf_counter() - s
     return CompiledModel(model.name, flat, flat_a, sa, red, num, defaults, decls, timings, False)
+
+
+def _restore_when_compiled(key, main, cache_dir):
+    """A Jacobian compiled on its first use (`compiler.backends.LazyFunction`) writes the cache entry's main
+    part again once it is compiled, so the next process loads it compiled."""
+    jf = main["numeric"].jac_fun
+    if isinstance(jf, LazyFunction) and not jf.is_compiled:
+        jf.on_compile = lambda: _cache.store(key, main, cache_dir)
 
 
 def _check_params(name, decls, defaults, names):

@@ -80,6 +80,52 @@ def _lambdify(args, exprs, *, cse=True, opt=None):
     return se.Lambdify(list(args), exprs, backend="lambda", cse=cse)
 
 
+class LazyFunction:
+    """A function of the work vector compiled on its first use (`_lambdify(args, exprs, opt=opt)`), not
+    when the model is compiled: the right-hand side's Jacobian, which only the implicit methods and
+    linearisation evaluate. At N = 1000 on the chain of benchmark B1 its LLVM compile is about as long as
+    the right-hand side's (0.5 s); the default RK45 never needs it.
+
+    It pickles as its compiled function once compiled, else as its expressions (the model cache and
+    dask workers): `on_compile`, if set (not pickled), is called after the compile, so the compiled model's
+    cache entry can be written again with the compiled function in it (`acausal.api`)."""
+
+    def __init__(self, args, exprs, *, opt=None):
+        self._spec = (list(args), list(exprs), opt)
+        self._fun = None
+        self.on_compile = None
+
+    @property
+    def is_compiled(self) -> bool:
+        return self._fun is not None
+
+    def compiled(self):
+        """The compiled function (compiled now if it is not yet)."""
+        if self._fun is None:
+            args, exprs, opt = self._spec
+            self._fun = _lambdify(args, exprs, opt=opt)
+            self._spec = None
+            hook, self.on_compile = self.on_compile, None
+            if hook is not None:
+                hook()
+        return self._fun
+
+    def __call__(self, *a, **k):
+        f = self._fun
+        return (f if f is not None else self.compiled())(*a, **k)
+
+    def __getstate__(self):
+        return {"fun": self._fun, "spec": self._spec}
+
+    def __setstate__(self, state):
+        self._fun, self._spec, self.on_compile = state["fun"], state["spec"], None
+
+
+def compiled_function(f):
+    """`f` itself, or the compiled function of a `LazyFunction` (compiled now if need be)."""
+    return f.compiled() if isinstance(f, LazyFunction) else f
+
+
 _FUNCS = {"sin": "np.sin", "cos": "np.cos", "tan": "np.tan", "exp": "np.exp", "log": "np.log",
           "asin": "np.arcsin", "acos": "np.arccos", "atan": "np.arctan", "sinh": "np.sinh", "cosh": "np.cosh",
           "tanh": "np.tanh", "Abs": "np.abs", "sign": "np.sign", "floor": "np.floor", "ceiling": "np.ceil",

@@ -17,7 +17,7 @@ from __future__ import annotations
 import numpy as np
 import symengine as se
 
-from .backends import BACKEND, _lambdify
+from .backends import BACKEND, LazyFunction, _lambdify
 from .hoist import hoist
 from .ir import Assign, LinearBlock, NumericBlock, NumericModel, ReducedSystem
 from .jacobian import _stage_jacobian, _Zeros
@@ -170,8 +170,9 @@ def _rhs_jacobian(red, specs, stages, dx, z_names, W_syms):
                 rows.append(i)
                 cols.append(j)
                 vals.append(d)
-    # the Jacobian is evaluated once per few steps: not worth LLVM optimisation time
-    fun = _lambdify(W_syms, vals, opt=0) if vals else _Zeros()
+    # the Jacobian is evaluated once per few steps: not worth LLVM optimisation time; compiled on its first
+    # use (the explicit methods never evaluate it)
+    fun = LazyFunction(W_syms, vals, opt=0) if vals else _Zeros()
     return np.array(rows, dtype=int), np.array(cols, dtype=int), fun
 
 

@@ -27,6 +27,7 @@ import os
 
 import numpy as np
 
+from ..compiler.backends import compiled_function
 from ..compiler.jacobian import StageJacobian
 from ..compiler.stages import LinearStage
 from .segment import SegmentResult, solve_segment
@@ -274,9 +275,10 @@ class JitSegments:
             rows, cols = rows.astype(np.int64), cols.astype(np.int64)
             jac = np.zeros(3, dtype=np.int64)
             sj = np.zeros(1, dtype=np.int64)
-            if num.jac_rows is not None and _is_llvm(num.jac_fun):
-                jac[:2] = _address(num.jac_fun)
-                self._keep.append(num.jac_fun)
+            jf = compiled_function(num.jac_fun)         # a lazily compiled Jacobian: compiled now
+            if num.jac_rows is not None and _is_llvm(jf):
+                jac[:2] = _address(jf)
+                self._keep.append(jf)
             elif num.jac_rows is not None and isinstance(num.jac_fun, StageJacobian) and _is_llvm(num.jac_fun.parts):
                 jac[:2] = _address(num.jac_fun.parts)
                 jac[2], sj = _pack_stage_jacobian(num.jac_fun)
