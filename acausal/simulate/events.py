@@ -685,9 +685,21 @@ class HybridRunner:
             counter = _StepCounter()           # with output points, len(sol.t) does not count steps
             gfuns = gfuns + [counter]
         sample = gfuns.n_terminal > 0          # every step is also sampled inside (acausal.simulate.crossings)
-        sol = (self.segment_solver or integrate)(rhs, (t, seg_end), x, method=method, rtol=self.rtol,
-                                                 atol=self.atol, max_step=self.max_step, events=gfuns,
-                                                 t_eval=te, sample_guards=sample, **opts)
+        for attempt in (0, 1):
+            sol = (self.segment_solver or integrate)(rhs, (t, seg_end), x, method=method, rtol=self.rtol,
+                                                     atol=self.atol, max_step=self.max_step, events=gfuns,
+                                                     t_eval=te, sample_guards=sample, **opts)
+            hold = self._spurious_crossing(sol, gfuns, d, t, x) if attempt == 0 and sol.status == 1 else None
+            if hold is None:
+                break
+            # the guard crossed inside its round-off band: the segment again, with it measured from the edge
+            gfuns = self._guard_functions(d, t, x, hold=hold)
+            if self.progress:
+                gfuns = gfuns + [self._progress_probe(t0, t1)]
+            if self.t_eval is not None:
+                counter = _StepCounter()
+                gfuns = gfuns + [counter]
+            self._nseg += 1
         self._nseg += 1
         self.solver_njev += int(getattr(sol, "njev", 0) or 0)
         self.solver_nlu += int(getattr(sol, "nlu", 0) or 0)
@@ -718,6 +730,39 @@ class HybridRunner:
             self._draw_progress(t, t0, t1)
         return t, x, fired, tmid
 
+    def _spurious_crossing(self, sol, gfuns, d, t, x):
+        """{guard index: band} when the guard that ended the segment crossed 0 without leaving the round-off
+        band of its component, else None. Only a mode guard of a component that changed mode at the instant
+        the segment starts from is looked at, and only when it starts within 1e-12 of its component's guard
+        and probe values (`scale` = max(1, their largest magnitude)) of 0: a gear between springs that barely
+        turn has a speed that is the difference of much larger states, so its value is their round-off and
+        its sign is noise; a crossing of that noise is no event. The guard's values at the segment's points
+        (the steps or output points up to the crossing) decide: all within the band, the crossing is
+        spurious."""
+        moved = getattr(self, "_moved", ())
+        k = next((i for i, tt in enumerate(sol.t_events) if len(tt)), None)
+        if not moved or k is None or k >= gfuns.n_terminal or gfuns.h[k] not in moved:
+            return None
+        hi, j = gfuns.h[k], gfuns.j[k]
+        off = self.guard_offsets[hi]
+        ng = len(self.hybrid[hi].guard_expressions())
+        slot = self.n + off + j
+        self.ev.set_discrete(d)
+        start = self.ev.full(t, x)
+        band = 1e-12 * max(1.0, float(np.max(np.abs(start[self.n + off:self.n + off + ng]))))
+        if abs(start[slot]) > band:
+            return None
+        t_hit = float(sol.t_events[k][0])
+        ts, ys = np.asarray(sol.t), np.asarray(sol.y)
+        for i in range(ys.shape[1] if ys.ndim == 2 else 0):
+            if ts[i] > t_hit:
+                break
+            if abs(self.ev.full(float(ts[i]), ys[:, i])[slot]) > band:
+                return None
+        if abs(self.ev.full(t_hit, np.asarray(sol.y_events[k][0]))[slot]) > band:
+            return None
+        return {k: band}
+
     def _record(self, ts, xs, d, tmid):
         T_out, X_out, D_out, M_out = self._out
         T_out.append(ts)
@@ -727,6 +772,9 @@ class HybridRunner:
 
     def _event_instant(self, t, x, d, fired, tmid, stops, t1):
         """Event iteration at the end of a segment; the event point is recorded again with the new values."""
+        if fired is not None and fired[0] == "rearm":
+            self._moved = set()          # a guard held at its round-off band left it: watched from 0 again
+            return d, x
         if fired is None:
             # a time event: conditions on time now take their values of the next segment
             nxt = next((s_ for s_ in stops if s_ > t), t1)
@@ -842,7 +890,7 @@ class HybridRunner:
         memo[key] = plan
         return plan
 
-    def _guard_functions(self, d, t0=None, x0=None):
+    def _guard_functions(self, d, t0=None, x0=None, hold=None):
         """The terminal event functions of one segment in modes d (a `_GuardSet`): every active mode guard,
         then every relation's guard, each g(t, x) -> float reading one entry of the model's
         [x' | guards | relations] vector (`ev.full`); the compiled kernels read the same guards as arrays
@@ -891,6 +939,7 @@ class HybridRunner:
         plan = self._guard_plan(d)
         slots, n_mode = plan["slots"], plan["n_mode"]
         v0s = np.zeros(len(slots))
+        rearm = []
         if (self.n_rel or self.hybrid) and x0 is not None:
             start = full(t0, x0)
             sv = start[slots]
@@ -916,6 +965,12 @@ class HybridRunner:
                 for i in rest[later == 0.0]:
                     a, b = plan["groups"][i]
                     v0s[i] = 1e-12 * max(1.0, float(np.max(np.abs(start[a:b]))))
+            # a guard that crossed 0 in an earlier run of this segment without leaving the round-off band of
+            # its component (`_spurious_crossing`) is measured from the band's edge, and a second guard on the
+            # same value re-arms it (ends the segment, no decision) when it leaves the band on the other side
+            for i, band in (hold or {}).items():
+                v0s[i] = band
+                rearm.append((i, band))
             # A relation toggled at its crossing can start the segment a round-off away on the side it just
             # left. Measured from that start value, a guard that keeps moving the wrong way crosses at once
             # (so a sliding mode shows up as chattering instead of passing unnoticed).
@@ -923,8 +978,18 @@ class HybridRunner:
                 s0 = sv[n_mode:]
                 ts = plan["true_side"]
                 v0s[n_mode:] = np.where((ts & (s0 > 0.0)) | (~ts & (s0 < 0.0)), s0, 0.0)
-        values = _vector_evaluator(full, None, slots=slots, v0s=v0s, zeros=plan["zero"])
-        return _GuardSet(full, (plan["slots64"], v0s, plan["zero"], plan["direction"]), plan["h"], plan["j"], values)
+        arrays, hs, js = (plan["slots64"], v0s, plan["zero"], plan["direction"]), plan["h"], plan["j"]
+        if rearm:
+            idx = [i for i, _ in rearm]
+            arrays = (np.concatenate([arrays[0], arrays[0][idx]]), np.concatenate([v0s, [-b for _, b in rearm]]),
+                      np.concatenate([arrays[2], np.full(len(idx), 1e-300)]),
+                      np.concatenate([arrays[3], np.full(len(idx), -1.0)]))
+            hs, js = list(hs) + ["rearm"] * len(idx), list(js) + idx
+            slots, v0s = arrays[0].astype(np.intp), arrays[1]
+            values = _vector_evaluator(full, None, slots=slots, v0s=v0s, zeros=arrays[2])
+        else:
+            values = _vector_evaluator(full, None, slots=slots, v0s=v0s, zeros=plan["zero"])
+        return _GuardSet(full, arrays, hs, js, values)
 
     def _draw_progress(self, t, t0, t1):
         frac = (t - t0) / (t1 - t0) if t1 > t0 else 1.0

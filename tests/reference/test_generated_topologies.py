@@ -703,6 +703,48 @@ REGRESSIONS = {
 }
 
 
+# Found by the CI-size run in another test order (session 7): a speed source winds two springs (c = 10, no
+# damping) towards a LossyGear (eta_mf1 = 1, eta_mf2 = 0.5, no bearing friction) that starts at rest. Its torque
+# at t = 1e-8 s is ~1e-38 N m, so it breaks away at once, and its speed is j0's speed minus the two springs'
+# relative speeds (the states): ~3e-7 rad/s minus ~3e-7 rad/s, a round-off of 1e-22 whose sign is noise. Its
+# guard "w falls to 0" crossed that noise: stuck -> forward -> stuck ... at one instant, ChatteringError. A
+# crossing of a guard that has not left the round-off band of its component since the component changed mode
+# is now no event (events.HybridRunner._spurious_crossing): the gear slides forward from the start, once.
+GEAR_AT_ROUND_OFF_SPEED = {
+    'inertias': [{'J': 1.0, 'w0': 0.0}, {'J': 1.0, 'w0': 0.0}, {'J': 0.5, 'w0': 0.0}, {'J': 0.5, 'w0': 0.0}],
+    'couplings': [{'kind': 'SpringDamper', 'c': 10.0, 'd': 0.0}, {'kind': 'SpringDamper', 'c': 10.0, 'd': 0.0},
+                  {'kind': 'LossyGear', 'ratio': 1.0, 'loss_table': ((0.0, 1.0, 0.5, 0.0, 0.0),)}],
+    'grounds': [{'at': 0, 'kind': 'Clutch', 'fn_max': 1.0, 'mu_pos': ((0.0, 0.5), (50.0, 0.5)),
+                 'signal': {'amplitude': 0.0, 'f': 1.0, 'phase': 0.0, 'offset': 0.0}}],
+    'torques': [], 'speed': {'at': 0, 'w': 1.0, 'f_crit': 5.0}, 'invalid': None}
+
+
+def test_gear_at_round_off_speed_slides_once(hang_guard):
+    with hang_guard(CASE_TIMEOUT):
+        outcome, detail = run_case(GEAR_AT_ROUND_OFF_SPEED)
+    assert outcome == "simulated", detail
+    model, _ = build(GEAR_AT_ROUND_OFF_SPEED)
+    res = ac.simulate(ac.compile_model(model), T_END, x0=initial_speeds(GEAR_AT_ROUND_OFF_SPEED), n_points=N_OUT,
+                      **RUN)
+    gear = [(e.from_mode, e.to_mode) for e in res.events if e.component == "cpl2"]
+    assert gear == [("stuck", "forward")] and res.events[0].t < 1e-5      # at once: its torque is ~0
+    # forward with eta_mf1 = 1 and a driving torque >= 0 the gear is lossless: j2 and j3 (ratio 1) are one body
+    # of J = 1, wound by j0's prescribed angle phi0 = t - tau (1 - exp(-t / tau)) (the speed filter, first order,
+    # tau = 1 / (2 pi f_crit)) through two springs c = 10 and j1 (J = 1): the linear system by hand, scipy
+    from scipy.integrate import solve_ivp
+    tau, c = 1.0 / (2 * np.pi * 5.0), 10.0
+
+    def f(t, y):
+        phi0 = t - tau * (1.0 - np.exp(-t / tau))
+        p1, w1, p2, w2 = y
+        return [w1, c * (phi0 - p1) - c * (p1 - p2), w2, c * (p1 - p2)]
+    ref = solve_ivp(f, (0.0, T_END), [0.0] * 4, dense_output=True, rtol=1e-12, atol=1e-16, method="DOP853")
+    y = ref.sol(res.t)
+    assert np.all(c * (y[0] - y[2]) >= 0.0)                       # the gear's driving torque: never pulling
+    assert res["j3.w"] == pytest.approx(y[3], rel=1e-5, abs=1e-6 * np.max(y[3]))
+    assert res["j2.w"] == pytest.approx(res["j3.w"]) and res["j3.w"][-1] > 1e-4
+
+
 @pytest.mark.parametrize("name", sorted(REGRESSIONS))
 def test_generated_regression(name, hang_guard):
     with hang_guard(CASE_TIMEOUT):
