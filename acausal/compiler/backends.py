@@ -132,6 +132,11 @@ _FUNCS = {"sin": "np.sin", "cos": "np.cos", "tan": "np.tan", "exp": "np.exp", "l
           "atan2": "np.arctan2", "asinh": "np.arcsinh", "acosh": "np.arccosh", "atanh": "np.arctanh"}
 
 
+_SYMBOL, _ADD, _MUL, _INTEGER, _REAL = (type(se.Symbol("x")), type(se.Symbol("x") + se.Symbol("y")),
+                                        type(se.Symbol("x") * se.Symbol("y")), type(se.Integer(2)),
+                                        type(se.RealDouble(0.5)))
+
+
 class NumpyPrinter:
     """Prints symengine expressions as numpy source over identifiers given by `names`.
 
@@ -172,6 +177,17 @@ class NumpyPrinter:
 
     def _print(self, e) -> str:
         p = self
+        t = type(e)                 # the common nodes first, by exact type (the same text as the checks below)
+        if t is _SYMBOL:
+            return self.names[e.name]
+        if t is _ADD:
+            return "(" + " + ".join(p(a) for a in e.args) + ")"
+        if t is _MUL:
+            return "(" + "*".join(p(a) for a in e.args) + ")"
+        if t is _INTEGER:
+            return repr(float(int(e)))
+        if t is _REAL:
+            return repr(float(e))
         if isinstance(e, se.Symbol):
             return self.names[e.name]
         if isinstance(e, se.Integer):
