@@ -122,14 +122,50 @@ pre-shift state's constant loads, the former behaviour)."""
 
 
 class TransmittingSynchroniser(Synchroniser):
-    """A `Synchroniser` with its dog-teeth torque as an output signal: `tau_transmitted` = tau_teeth, the torque
-    the meshed teeth pass from the gear to the hub (drive positive; 0 outside the meshed phases). A function of
-    the states (teeth deflection, slip), so the mesh friction loaded by it forms no algebraic loop."""
+    """A `Synchroniser` with the torque it passes from the gear to the hub as an output signal, in every phase.
+    The torque law of each phase (`Synchroniser.mode_equations`; dct_physics.md 4.3, phases 2, 3, 5, 6, the cone
+    and chamfer torques of 4.2), drive positive (gear to hub, -hub.tau up to the blocker ring's inertia torque
+    J_ring a_ring, which it leaves out):
 
-    tau_transmitted = Output(unit="N*m", doc="Torque of the meshed dog teeth, gear to hub (= tau_teeth)")
+        synchronising, clash              tau_slip = sigma * tau_cone        (the slipping cone)
+        unblocking                        tau_slip = sigma * tau_index       (the ring chamfer)
+        indexing                          tau_slip = dog_side * tau_index    (the dog chamfer)
+        meshing, engaged, disengaging     tau_teeth                          (the meshed dog teeth; tau_slip = 0)
+        free flies, neutral, tooth_clash  0
+
+        tau_transmitted = tau_teeth + tau_load,   t_load * der(tau_load) = tau_slip - tau_load
+
+    The teeth torque is a function of the states (teeth deflection and slip) and passes unchanged. The cone and
+    chamfer torques are not: the sleeve's axial load F_ax is solved with its acceleration, which the unblocking
+    kinematics ties to the gear's (the same equations for every phase, fixed incidence), so a mesh friction
+    loaded by them directly closes a nonlinear algebraic loop through the path's accelerations. Measured on the
+    hydraulic 3-4 pre-selection: two Newton blocks (one per synchroniser), 240 s compile instead of about
+    40 s, and the Newton iteration fails at t = 0.011 s. The first-order lag tau_load (time constant t_load,
+    0.5 ms against the 10-15 ms cone phase; a state) breaks the loop: the mesh friction sees the cone and
+    chamfer torque delayed by t_load (docs/shift_15dof.md, mesh loads)."""
+
+    tau_transmitted = Output(unit="N*m", doc="Torque the synchroniser passes from the gear to the hub, "
+                                             "tau_teeth + tau_load (drive positive)")
+    tau_slip = Variable(unit="N*m", doc="Cone or chamfer torque the phase passes to the hub (0 when meshed)")
+    tau_load = Variable(unit="N*m", doc="tau_slip through the first-order lag t_load", start=0.0)
+    t_load = Parameter(unit="s", default=5.0e-4, min=0.0, min_exclusive=True,
+                       doc="Time constant of the lag of the cone/chamfer torque in tau_transmitted (INFERRED "
+                           "0.5 ms: a numerical loop breaker, well below the 10-15 ms cone phase)")
 
     def equations(self):
-        return [*super().equations(), Eq(self.tau_transmitted, self.tau_teeth)]
+        return [*super().equations(), Eq(self.t_load * der(self.tau_load), self.tau_slip - self.tau_load),
+                Eq(self.tau_transmitted, self.tau_teeth + self.tau_load)]
+
+    def mode_equations(self, mode):
+        if mode in ("synchronising", "clash"):
+            law = self.sigma * self.tau_cone
+        elif mode == "unblocking":
+            law = self.sigma * self.tau_index
+        elif mode == "indexing":
+            law = self._side() * self.tau_index
+        else:
+            law = 0
+        return [*super().mode_equations(mode), Eq(self.tau_slip, law)]
 
 
 class EngagedSynchroniser(TransmittingSynchroniser):

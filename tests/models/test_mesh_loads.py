@@ -34,6 +34,7 @@ from acausal.errors import ModelError, ParameterError
 from acausal.library.drag import GearMeshFriction, GearMeshFrictionTransmitted
 from acausal.library.blocks import Constant
 from acausal.library.rotational import Inertia
+from acausal.library.synchroniser import cone_torque, index_torque
 from acausal.models import dct_shift_15dof as s15
 from acausal.models import powertrain_drag as pdg
 from acausal.models.dct_shift_control import ShiftSettings
@@ -101,16 +102,157 @@ def test_mesh_loss_is_the_law_at_the_transmitted_torque(key):
         if spec.name in loaded:
             assert isinstance(e, GearMeshFrictionTransmitted)
             k, k_in = loaded[spec.name]
-            T_load = np.hypot(k_in * np.asarray(res[f"sync{k}.tau_teeth"]), spec.T_idle)
+            T_load = np.hypot(k_in * np.asarray(res[f"sync{k}.tau_transmitted"]), spec.T_idle)
             assert np.allclose(res[f"drag_{spec.name}.T_load"], T_load, rtol=1e-9, atol=0)
         else:
             assert type(e) is GearMeshFriction and e.value("T_load") == spec.T_idle
             T_load = spec.T_idle
         tau = law_numpy(w, T_load, e, T_oil)
         assert np.allclose(res[f"drag_{spec.name}.tau"], tau, rtol=1e-8, atol=1e-12), spec.name
+    # the transmitted torque is the teeth torque wherever no cone or chamfer torque acts (or has decayed
+    # from the lag): the engaged synchroniser throughout, the pre-selecting one 20 lag times after it meshed
+    for k in (1, 2):
+        sync = m.components[f"sync{k}"]
+        teeth, tt = np.asarray(res[f"sync{k}.tau_teeth"]), np.asarray(res[f"sync{k}.tau_transmitted"])
+        meshed = np.isin(res.modes[f"sync{k}"], ("meshing", "engaged", "disengaging"))
+        first = np.flatnonzero(meshed)[0]
+        after = meshed & (res.t > res.t[first] + 20 * sync.value("t_load"))
+        assert after.sum() > 100 and np.allclose(tt[after], teeth[after], rtol=0, atol=1e-6), k
     # through the hand-over the off-going gear's mesh unloads and the on-coming one takes the load
     T_a, T_b = res[f"drag_mesh{a}.T_load"], res[f"drag_mesh{b}.T_load"]
     assert T_a[0] > 60 and T_a[-1] < 3 and T_b[0] < 3 and T_b[-1] > 60
+
+
+# -- the cone and chamfer torques of the pre-selection ---------------------------------------------------------
+def lag(t, u, T):
+    """The first-order lag T y' = u - y, y(t0) = 0, of samples u(t), exact for u linear between samples (the
+    result holds an event instant twice: a zero-length step keeps y)."""
+    y = np.zeros_like(u)
+    for n in range(len(t) - 1):
+        h = t[n + 1] - t[n]
+        if h <= 0:
+            y[n + 1] = y[n]
+            continue
+        s = (u[n + 1] - u[n]) / h
+        y[n + 1] = u[n + 1] - s * T + (y[n] - u[n] + s * T) * math.exp(-h / T)
+    return y
+
+
+def slip_torque(res, k):
+    """The torque synchroniser k passes to its hub outside the meshed phases, from its logged axial loads and
+    the library's closed forms (dct_physics.md 4.2): sign(w_rel) cone_torque(F_cone) while synchronising,
+    sign(w_rel) index_torque(F_ax) on the ring chamfer while unblocking, dog_side index_torque(F_ax) on the dog
+    chamfer while indexing; 0 in the other phases."""
+    P = res.params
+    pre = f"sync{k}."
+    phase = res.modes[f"sync{k}"]
+    F_cone, F_ax = np.asarray(res[pre + "F_cone"]), np.asarray(res[pre + "F_ax"])
+    cone = cone_torque(F_cone, mu_cone=P[pre + "mu_cone"], r_cone=P[pre + "r_cone"],
+                       alpha_cone=P[pre + "alpha_cone"], n_cones=P[pre + "n_cones"])
+    ring = index_torque(F_ax, mu_chamfer=P[pre + "mu_chamfer"], r_chamfer=P[pre + "r_chamfer"],
+                        beta_chamfer=P[pre + "beta_chamfer"])
+    dog = index_torque(F_ax, mu_chamfer=P[pre + "mu_dog"], r_chamfer=P[pre + "r_dog"], beta_chamfer=P[pre + "beta_dog"])
+    # the slip direction when the sleeve met the ring: the sign of w_rel at the start of synchronising
+    sync = np.flatnonzero(phase == "synchronising")
+    sigma = np.sign(res[pre + "w_rel"][sync[0]])
+    out = np.zeros_like(F_cone)
+    out[phase == "synchronising"] = sigma * cone[phase == "synchronising"]
+    out[phase == "unblocking"] = sigma * ring[phase == "unblocking"]
+    out[phase == "indexing"] = P[pre + "dog_side"] * dog[phase == "indexing"]
+    assert not np.isin(phase, ("clash", "tooth_clash")).any()          # the record's design blocks
+    return out, sigma
+
+
+@pytest.mark.parametrize("key", ["combined_34", "combined_43"])
+def test_cone_torque_loads_the_oncoming_mesh_while_synchronising(key):
+    """Pre-selection: the on-coming synchroniser passes its cone torque (then the ring and dog chamfer torques) to
+    its hub, and the on-coming gear's mesh and its final drive carry it. The expected load is computed here from
+    the logged F_cone, F_ax and the library's closed forms `cone_torque`, `index_torque` (independent of the
+    model's equations), delayed by the documented lag t_load (integrated here in closed form over the samples):
+    T_load = sqrt((k T)**2 + T_idle**2) sample by sample, and the mesh loss is the loss law (numpy, here) at it.
+    20 lag times into the synchronising phase the load is the cone torque itself within the lag's offset
+    t_load |dT/dt|. The slip direction: a 3-4 upshift brakes the faster gear 4 (w_rel > 0, the cone drives the
+    output forward), a 4-3 downshift speeds gear 3 up (w_rel < 0)."""
+    res = run(key)
+    a, b = (int(x) for x in shift_of(key).split("-"))
+    k_on = 1 if b % 2 else 2
+    sync = res.model.components[f"sync{k_on}"]
+    T_f = sync.value("t_load")
+    t = np.asarray(res.t)
+    phase = res.modes[f"sync{k_on}"]
+    slip, sigma = slip_torque(res, k_on)
+    assert sigma == (1 if b > a else -1)
+    # the mu table factors are 1 (default tables): the cone law's mu is the parameter
+    win = phase == "synchronising"
+    assert np.allclose(res[f"sync{k_on}.mu_eff"][win], res.params[f"sync{k_on}.mu_cone"], rtol=1e-12)
+    want = np.asarray(res[f"sync{k_on}.tau_teeth"]) + lag(t, slip, T_f)
+    got = np.asarray(res[f"sync{k_on}.tau_transmitted"])
+    scale = np.max(np.abs(slip))
+    assert scale > 30                                   # tens of N m of cone torque
+    pre = t < t[np.flatnonzero(phase == "meshing")[0]] + 0.02
+    assert np.max(np.abs(got[pre] - want[pre])) < 2e-3 * scale
+    # within the synchronising phase, after 20 lag times: the cone torque up to the lag's offset
+    t0, t1 = t[win][0], t[win][-1]
+    assert 0.005 < t1 - t0 < 0.04          # the cone phase: 11 ms hydraulic 3-4, 26 ms with the 4-3 force ramp
+    inner = win & (t > t0 + 20 * T_f)
+    rate = np.max(np.abs(np.diff(slip[inner]) / np.diff(t[inner])))
+    assert np.max(np.abs(got[inner] - slip[inner])) <= 1.05 * T_f * rate + 1e-3 * scale
+    # the on-coming gear's mesh (k = 1/ratio, at its pinion) and its final drive carry it; the loss law at it
+    T_oil = REC.T_oil
+    for mesh, k_in in ((f"mesh{b}", 1 / GB.ratio(b)), (f"final_drive{k_on}", 1.0)):
+        spec = REC.specs()[mesh]
+        e = res.model.components[f"drag_{mesh}"]
+        T_load = np.hypot(k_in * want, spec.T_idle)
+        assert np.max(np.abs(res[f"drag_{mesh}.T_load"][pre] - T_load[pre])) < 2e-3 * k_in * scale, mesh
+        w = np.asarray(res[f"drag_{mesh}.w_rel"])
+        tau = law_numpy(w, T_load, e, T_oil)
+        assert np.allclose(res[f"drag_{mesh}.tau"][inner], tau[inner], rtol=2e-3, atol=0), mesh
+        # the cone torque is the load: far above the mesh's idle torque
+        assert np.min(res[f"drag_{mesh}.T_load"][inner]) > 10 * spec.T_idle, mesh
+
+
+@pytest.mark.parametrize("key", ["combined_34", "combined_43"])
+def test_preselection_mesh_friction_grows_by_the_cone_share(key):
+    """The mesh-friction energy of the run against the former definition (loads from the teeth torque only),
+    computed here from the logged speeds and torques with the loss law in numpy: the difference is the loss of
+    the on-coming gear's mesh and final drive at the cone and chamfer torques over the pre-selection, and it
+    is what the logged energies differ by."""
+    res = run(key)
+    a, b = (int(x) for x in shift_of(key).split("-"))
+    k_on = 1 if b % 2 else 2
+    t = np.asarray(res.t)
+    loaded = s15.transmitted_meshes(shift_of(key))
+    T_oil = REC.T_oil
+    E_new, E_old = 0.0, 0.0
+    for spec in REC.meshes:
+        name = spec.name
+        e = res.model.components[f"drag_{name}"]
+        w = np.asarray(res[f"drag_{name}.w_rel"])
+        if name in loaded:
+            k, k_in = loaded[name]
+            teeth = np.asarray(res[f"sync{k}.tau_teeth"])
+            old = law_numpy(w, np.hypot(k_in * teeth, spec.T_idle), e, T_oil) * w
+        else:
+            old = law_numpy(w, spec.T_idle, e, T_oil) * w
+        E_old += float(np.sum(np.diff(t) * 0.5 * (old[1:] + old[:-1])))
+        E_new += float(np.sum(np.diff(t) * 0.5 * (np.asarray(res[f"drag_{name}.loss_power"])[1:]
+                                                   + np.asarray(res[f"drag_{name}.loss_power"])[:-1])))
+    assert E_new == pytest.approx(s15.mesh_friction_energy(res), rel=1e-12)
+    # the cone's share: the on-coming mesh and final drive at the lagged cone/chamfer torque of `slip_torque`
+    slip, _ = slip_torque(res, k_on)
+    teeth = np.asarray(res[f"sync{k_on}.tau_teeth"])
+    T_in = teeth + lag(t, slip, res.model.components[f"sync{k_on}"].value("t_load"))
+    share = 0.0
+    for mesh, k_in in ((f"mesh{b}", 1 / GB.ratio(b)), (f"final_drive{k_on}", 1.0)):
+        spec = REC.specs()[mesh]
+        e = res.model.components[f"drag_{mesh}"]
+        w = np.asarray(res[f"drag_{mesh}.w_rel"])
+        dp = (law_numpy(w, np.hypot(k_in * T_in, spec.T_idle), e, T_oil)
+              - law_numpy(w, np.hypot(k_in * teeth, spec.T_idle), e, T_oil)) * w
+        share += float(np.sum(np.diff(t) * 0.5 * (dp[1:] + dp[:-1])))
+    assert share > 0.05                                  # J: tenths of a joule over the cone phase
+    assert E_new - E_old == pytest.approx(share, rel=2e-3)
+    assert 1e-4 < share / E_new < 0.05                   # a small part of the run's mesh friction
 
 
 # -- the torque balance of a path -------------------------------------------------------------------------------
