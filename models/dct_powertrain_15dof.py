@@ -251,7 +251,8 @@ def add_plant(m: ac.Model, tr: Transmission, source_flange, *, couple=None, clut
         spring) and total backlash b [rad]: with b = 0 it is that spring. The mesh (if given): `mesh<g>` is a
         `BacklashGear` (ideal gear, then an ElastoBacklash of stiffness c [N m/rad], damping d [N m s/rad] and
         backlash b [rad] at the gear's angle) instead of the rigid IdealGear, so gear g gets its own DOF; the
-        rigid plant has no mesh compliance, so with b = 0 this adds c in series (None keeps the rigid mesh).
+        rigid plant has no mesh compliance, so with b = 0 this adds c in series (None keeps the rigid mesh);
+        the optional key "component" gives a BacklashGear subclass to build instead.
         "dog": None leaves the synchroniser to `couple` (mesh backlash only). None (default): no backlash, the
         plant as before.
 
@@ -292,7 +293,8 @@ def add_plant(m: ac.Model, tr: Transmission, source_flange, *, couple=None, clut
         bl = (backlash or {}).get(k)
         for g in ((1, 3, 5) if k == 1 else (2, 4, 6)):
             if bl is not None and g == bl["gear"] and bl.get("mesh") is not None:
-                mesh = add(BacklashGear(f"mesh{g}", ratio=gb.ratio(g), **bl["mesh"]))
+                kw = dict(bl["mesh"])
+                mesh = add(kw.pop("component", BacklashGear)(f"mesh{g}", ratio=gb.ratio(g), **kw))
             else:
                 mesh = add(IdealGear(f"mesh{g}", ratio=gb.ratio(g)))
             gear = add(Inertia(f"gear{g}", J=gb.J_gear))
