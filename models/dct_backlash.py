@@ -50,8 +50,11 @@ state `state_15dof` (record.gear on its clutch, the next gear held by the other 
 backlash at the gear's angle; the plant's meshes are rigid, so this adds the mesh compliance and the gear's DOF)
 and each synchroniser's dog teeth an ElastoBacklash with the plant's synchroniser spring (with b = 0 the
 free-vibration model's spring; `meshes=False` keeps the rigid meshes). Road load of dct_shift_15dof, drag by
-`powertrain_drag.add_drag(state, linearised=False)` (the state's mesh loads, constant); the quasi-static start
-is walked through the 15-DOF chain (`quasi_static_15dof`); the contacts are `contact_names('15dof')`
+`powertrain_drag.add_drag(state, linearised=False)`; mesh loads (`mesh_loads`): 'transmitted' (the default) loads
+the held gears' meshes by their contact torque and both final drives by their path's dog-teeth torque
+(`TransmittingBacklashGear`, `TransmittingElastoBacklash`; the keys of `dct_shift_15dof.transmitted_meshes`), so
+they follow the tip and the flank changes; 'static' keeps the state's constant loads. The quasi-static start is walked through the 15-DOF
+chain (`quasi_static_15dof`, iterated to its own transmitted loads); the contacts are `contact_names('15dof')`
 (mesh<g>.backlash, sync<k>); the shuffle reference is the free-vibration model's lowest mode
 (`free_vibration_shuffle`). RK45 through the compiled segment kernel, chosen by measurement
 (benchmarks/backlash_15dof.py: 10-20 x faster than BDF on these runs).
@@ -104,6 +107,48 @@ class CosineRamp(Component):
         return [*super().equations(),
                 Eq(self.y, Piecewise((self.u0, t < self.t0), (self.u0 + (self.u1 - self.u0) * s,
                                                               t < self.t0 + self.duration), (self.u1, True)))]
+
+
+class TransmittingElastoBacklash(ElastoBacklash):
+    """The 15-DOF tips' dog teeth (`ElastoBacklash`, flange_a the gear, flange_b the synchroniser hub) with the
+    torque they pass from the gear to the hub as an output signal, tau_transmitted = -tau (drive positive, the
+    sign of `dct_shift_15dof.TransmittingSynchroniser.tau_transmitted`): a function of the states (deflection and
+    its rate), so the mesh friction it loads forms no algebraic loop; 0 while the teeth are in their gap."""
+
+    tau_transmitted = Output(unit="N*m", doc="Torque of the dog teeth, gear to hub (= -tau, drive positive)")
+
+    def equations(self):
+        return [*super().equations(), Eq(self.tau_transmitted, -self.tau)]
+
+
+class TransmittingBacklashGear(BacklashGear):
+    """The 15-DOF tips' held-gear mesh (`BacklashGear`: ideal gear, then the elasto-backlash at the gear's angle)
+    with the mesh's contact torque as an output signal, tau_transmitted = -backlash.tau (pinion to gear, drive
+    positive; a function of the contact's deflection and rate, 0 in the gap)."""
+
+    tau_transmitted = Output(unit="N*m", doc="Contact torque of the mesh at the gear's angle, pinion to gear "
+                                             "(= -backlash.tau, drive positive)")
+
+    def build(self):
+        gear = self.add(IdealGear("gear", ratio=self.ratio, use_support=self.use_support))
+        contact = self.add(TransmittingElastoBacklash("backlash", c=self.c, d=self.d, b=self.b,
+                                                      phi_rel0=self.phi_rel0))
+        self.connect(self.flange_a, gear.flange_a)
+        self.connect(gear.flange_b, contact.flange_a)
+        self.connect(contact.flange_b, self.flange_b)
+        self.connect(contact.tau_transmitted, self.tau_transmitted)
+        if self.use_support:
+            self.connect(self.support, gear.support)
+
+
+class TransmittingSpringDamper(SpringDamper):
+    """The free-vibration model's synchroniser spring (plain 15-DOF tips) with tau_transmitted = -tau as
+    `TransmittingElastoBacklash`."""
+
+    tau_transmitted = Output(unit="N*m", doc="Torque of the synchroniser spring, gear to hub (= -tau)")
+
+    def equations(self):
+        return [*super().equations(), Eq(self.tau_transmitted, -self.tau)]
 
 
 # -- the gearbox with backlash ------------------------------------------------------------------------------------
@@ -339,15 +384,17 @@ def flanks(scenario: str, rec: BacklashRecord = BACKLASH, tr: Transmission = TRA
 
 def initial_state(scenario: str = "tip_in", *, backlash: float | None = 1.0, drag: bool = True,
                   rec: BacklashRecord = BACKLASH, tr: Transmission = TRANSMISSION, plant: str = "4dof",
-                  meshes: bool = True) -> dict:
+                  meshes: bool = True, mesh_loads: str | None = None) -> dict:
     """x0 for simulate(): the quasi-static state of `quasi_static` (every contact loaded on its flank, at
     phi_rel = -T / c with phi_rel0 = flank b / 2, independent of b; with drag against the drag torques); the
     shift adds dct_shift_control's actuator and controller states (`controller_initial_state`). plant='15dof':
-    `initial_state_15dof`."""
+    `initial_state_15dof` (`mesh_loads` as `model`)."""
     _check(scenario, backlash, drag)
     _check_plant(plant, scenario, meshes)
+    _check_mesh_loads(mesh_loads, drag, plant)
     if plant == "15dof":
-        return initial_state_15dof(scenario, backlash=backlash, drag=drag, rec=rec, tr=tr, meshes=meshes)
+        return initial_state_15dof(scenario, backlash=backlash, drag=drag, rec=rec, tr=tr, meshes=meshes,
+                                   mesh_loads=mesh_loads)
     qs = quasi_static(scenario, rec, tr, drag=drag)
     p, T = qs["p"], qs["T"]
     v = tr.vehicle
@@ -388,6 +435,45 @@ def _check_plant(plant, scenario, meshes=True):
         raise ac.ModelError("dct_backlash: scenario 'shift' is not built on plant '15dof'",
                             hint="the 15-DOF plant runs 'tip_in' and 'tip_out'; the shift with backlash runs on "
                                  "plant='4dof' (the 15-DOF shift without backlash: acausal.models.dct_shift_15dof)")
+
+
+MESH_LOADS = ("static", "transmitted")
+"""`model(plant='15dof', mesh_loads=...)` with drag=True: 'transmitted' (the default) or 'static' (see `model`)."""
+
+
+def _check_mesh_loads(mesh_loads, drag, plant="15dof"):
+    """The effective mesh-load option: None -> 'transmitted' for the 15-DOF plant with drag, else None."""
+    if mesh_loads is None:
+        return "transmitted" if plant == "15dof" and drag is True else None
+    if mesh_loads not in MESH_LOADS:
+        raise ac.ModelError(f"dct_backlash: mesh_loads = {mesh_loads!r} is not one of {', '.join(MESH_LOADS)}",
+                            hint="'transmitted' (the meshes' friction loaded by the torque the held gears "
+                                 "transmit) or 'static' (the state's constant loads)")
+    if plant != "15dof":
+        raise ac.ModelError(f"dct_backlash: mesh_loads = {mesh_loads!r} needs plant='15dof' (plant = {plant!r})",
+                            hint="the 4-DOF plant's drag keeps every mesh at its idle load; leave mesh_loads out")
+    if drag is not True:
+        raise ac.ModelError(f"dct_backlash: mesh_loads = {mesh_loads!r} needs drag=True (drag = {drag!r})",
+                            hint="the mesh loads belong to the drag record's mesh-friction elements")
+    return mesh_loads
+
+
+def tips_shift(rec: BacklashRecord = BACKLASH) -> str:
+    """The held gears of the tips as a shift 'a-b' (record.gear, then the pre-selected gear, `gears_15dof`), the
+    key of `dct_shift_15dof.transmitted_meshes`."""
+    a = rec.gear
+    return f"{a}-{a + 1 if a < 6 else 5}"
+
+
+def transmitted_loads_15dof(rec: BacklashRecord = BACKLASH, tr: Transmission = TRANSMISSION) -> dict:
+    """Mesh element -> (path k, k_in) of the tips with mesh_loads='transmitted': `dct_shift_15dof.
+    transmitted_meshes` of the two held gears: each held gear's mesh (k_in = 1/ratio: the torque at the gear's
+    angle reflected to the pinion its friction acts on), loaded by its own contact torque
+    (`TransmittingBacklashGear`; with the rigid meshes, backlash=None or meshes=False, by its path's dog-teeth
+    torque), and both final drives (k_in = 1), loaded by their path's dog-teeth torque
+    (`TransmittingElastoBacklash`, `TransmittingSpringDamper`)."""
+    from acausal.models.dct_shift_15dof import transmitted_meshes
+    return transmitted_meshes(tips_shift(rec), tr)
 
 
 def gears_15dof(rec: BacklashRecord = BACKLASH) -> dict:
@@ -439,17 +525,18 @@ def _speed_factors_15dof(rec: BacklashRecord, tr: Transmission) -> dict:
 
 
 def drag_torques_15dof(w_wheel: float, rec: BacklashRecord = BACKLASH, tr: Transmission = TRANSMISSION, *,
-                       record=None) -> dict:
+                       record=None, loads: dict | None = None) -> dict:
     """Torque [N m] the nonlinear drag elements of the 15-DOF model (`powertrain_drag.add_drag(state_15dof,
     linearised=False)`) exert on each inertia at wheel speed w_wheel (the rigid motion of `_speed_factors_15dof`):
-    each element's law at its relative speed with the state's mesh loads, -tau on its body, +tau on its
-    reference body (none for the housing)."""
+    each element's law at its relative speed with the state's mesh loads (`loads`: mesh element -> T_load [N m]
+    replacing them), -tau on its body, +tau on its reference body (none for the housing)."""
     from acausal.models import powertrain_drag as pdg
     from acausal.models.params.drag import state_operating_point
     rec_d = _drag_record(record)
     state = state_15dof(rec)
     table = pdg.drag_table(state, record=rec_d, tr=tr)
-    _, loads = state_operating_point(state, record=rec_d, p=tr)
+    _, op = state_operating_point(state, record=rec_d, p=tr)
+    loads = {**op, **{k: {"T_load": float(v)} for k, v in (loads or {}).items()}}
     n = _speed_factors_15dof(rec, tr)
     w = {b: f * w_wheel for b, (_, f) in n.items()}
     Q = dict.fromkeys(n, 0.0)
@@ -466,15 +553,42 @@ def drag_torques_15dof(w_wheel: float, rec: BacklashRecord = BACKLASH, tr: Trans
 
 
 def quasi_static_15dof(scenario: str, rec: BacklashRecord = BACKLASH, tr: Transmission = TRANSMISSION, *,
-                       drag: bool = True) -> dict:
+                       drag: bool = True, mesh_loads: str | None = None, mesh_contacts: bool = True) -> dict:
     """The 15-DOF powertrain accelerating (or coasting) uniformly in rec.gear at rec.engine_speed, its clutch stuck,
     the other one open, the pre-selected gear held: the wheel acceleration from the power balance T_e w_e +
     sum(Q_b w_b) - T_road w_wheel = sum(J_b w_b a_b) (Q: `drag_torques_15dof`), then the torque [N m] every
     spring and contact transmits downstream (walked from the engine and from the idle hub to the carrier, each
     body taking J a - Q), at the angle of its flange_b; 'vehicle residual' is the vehicle's torque balance left
-    over (0 up to rounding: the walk closes)."""
+    over (0 up to rounding: the walk closes). With mesh_loads='transmitted' (the default with drag) the meshes of
+    `transmitted_loads_15dof` are loaded by the torques of the walk itself, sqrt((k_in T)**2 + T_idle**2) with T
+    the held gear's mesh torque (mesh_contacts=True: the model has the mesh contacts) or its path's dog-teeth
+    torque (False: rigid meshes) and the dog-teeth torque at the final drives, found by fixed-point iteration
+    (the loads change the torques by a few tenths of a N m: 1e-10 N m in a few steps); 'mesh_loads' in the
+    result: the loads [N m] used ({} for static loads)."""
     _check(scenario, None, drag)
     _check_plant("15dof", scenario)
+    if _check_mesh_loads(mesh_loads, drag) != "transmitted":
+        return dict(_walk_15dof(scenario, rec, tr, drag, None), mesh_loads={})
+    from acausal.models.params.drag import PLACEHOLDER_DRAG
+    idle = {s.name: s.T_idle for s in PLACEHOLDER_DRAG.meshes}
+    meshes = transmitted_loads_15dof(rec, tr)
+    loads, T_prev = None, None
+    for _ in range(30):
+        qs = _walk_15dof(scenario, rec, tr, drag, loads)
+        T_in = {m: qs["T"][m if mesh_contacts and m.startswith("mesh") else f"sync{k}"]
+                for m, (k, _) in meshes.items()}
+        if T_prev is not None and max(abs(T_in[m] - T_prev[m]) for m in meshes) < 1e-10:
+            break
+        T_prev = T_in
+        loads = {m: math.hypot(k_in * T_in[m], idle[m]) for m, (_, k_in) in meshes.items()}
+    else:
+        raise ac.ModelError("dct_backlash: the transmitted mesh loads of the quasi-static start did not converge",
+                            hint="check the drag record's mesh loads")
+    return dict(qs, mesh_loads=loads)
+
+
+def _walk_15dof(scenario, rec, tr, drag, loads):
+    """`quasi_static_15dof` at given mesh loads (None: the state's)."""
     gb, v = tr.gearbox, tr.vehicle
     n = _speed_factors_15dof(rec, tr)
     held = gears_15dof(rec)
@@ -484,7 +598,7 @@ def quasi_static_15dof(scenario: str, rec: BacklashRecord = BACKLASH, tr: Transm
     w_e = rec.engine_speed
     w_wheel = w_e / n["engine"][1]
     T_e = tr.engine.mean_torque(w_e, throttles(scenario, rec)[0])
-    Q = drag_torques_15dof(w_wheel, rec, tr) if drag else dict.fromkeys(n, 0.0)
+    Q = drag_torques_15dof(w_wheel, rec, tr, loads=loads) if drag else dict.fromkeys(n, 0.0)
     speed = w_wheel * v.tyre_radius
     T_road = v.road_torque(speed)
     J_eq = sum(J * f ** 2 for J, f in n.values())
@@ -518,12 +632,12 @@ def quasi_static_15dof(scenario: str, rec: BacklashRecord = BACKLASH, tr: Transm
 
 
 def _contacts_15dof(backlash: float, scenario: str, rec: BacklashRecord, tr: Transmission, drag: bool,
-                    meshes: bool = True) -> dict:
+                    meshes: bool = True, mesh_loads: str | None = None) -> dict:
     """The `add_plant(backlash=...)` option of the tips: per path the held gear, its mesh (record stiffness and
     damping at the gear's angle) and dog teeth (the plant's synchroniser spring), each backlash scaled by
     `backlash` and with phi_rel0 = flank b / 2 (flank: sign of the quasi-static torque it carries); meshes=False:
     the rigid meshes."""
-    T = quasi_static_15dof(scenario, rec, tr, drag=drag)["T"]
+    T = quasi_static_15dof(scenario, rec, tr, drag=drag, mesh_loads=mesh_loads, mesh_contacts=meshes)["T"]
     out = {}
     for p, g in gears_15dof(rec).items():
         bm, bd = backlash * rec.b_mesh(g, tr), backlash * rec.b_dog
@@ -535,11 +649,13 @@ def _contacts_15dof(backlash: float, scenario: str, rec: BacklashRecord, tr: Tra
 
 
 def initial_state_15dof(scenario: str = "tip_in", *, backlash: float | None = 1.0, drag: bool = True,
-                        rec: BacklashRecord = BACKLASH, tr: Transmission = TRANSMISSION, meshes: bool = True) -> dict:
+                        rec: BacklashRecord = BACKLASH, tr: Transmission = TRANSMISSION, meshes: bool = True,
+                        mesh_loads: str | None = None) -> dict:
     """x0 of `model(plant='15dof')`: the quasi-static state of `quasi_static_15dof` (every spring and contact at
     phi_rel = -T / c, which with phi_rel0 = flank b / 2 is the loaded flank whatever b; no relative motion),
     and the engine and vehicle speeds of the rigid motion (which fix the remaining states)."""
-    qs = quasi_static_15dof(scenario, rec, tr, drag=drag)
+    qs = quasi_static_15dof(scenario, rec, tr, drag=drag, mesh_loads=mesh_loads,
+                            mesh_contacts=backlash is not None and meshes)
     T, w = qs["T"], qs["speeds"]
     x0 = {}
     for name, stiff in _springs_15dof(tr).items():
@@ -553,10 +669,15 @@ def initial_state_15dof(scenario: str = "tip_in", *, backlash: float | None = 1.
     return x0
 
 
-def _spring_sync(held, sy):
-    """The free-vibration model's synchroniser (a SpringDamper sync<k> with the record's c, d), as `couple`."""
+def _spring_sync(held, sy, dogs=None):
+    """The free-vibration model's synchroniser (a SpringDamper sync<k> with the record's c, d), as `couple`; with
+    `dogs` (path -> the dog-teeth values of `_contacts_15dof`) the dog teeth instead (ElastoBacklash of the same
+    c, d and the given b, phi_rel0); both with their transmitted torque as an output."""
     def couple(m, k, gears, sync_hub):
-        s = m.add(SpringDamper(f"sync{k}", c=sy.c, d=sy.d))
+        if dogs is None:
+            s = m.add(TransmittingSpringDamper(f"sync{k}", c=sy.c, d=sy.d))
+        else:
+            s = m.add(TransmittingElastoBacklash(f"sync{k}", c=sy.c, d=sy.d, **dogs[k]))
         m.connect(gears[held[k]].flange_b, s.flange_a)
         m.connect(s.flange_b, sync_hub.flange_a)
     return couple
@@ -564,13 +685,15 @@ def _spring_sync(held, sy):
 
 def model_15dof(*, scenario: str = "tip_in", backlash: float | None = 1.0, drag: bool = True,
                 rec: BacklashRecord = BACKLASH, tr: Transmission = TRANSMISSION, meshes: bool = True,
-                name: str | None = None) -> ac.Model:
+                mesh_loads: str | None = None, name: str | None = None) -> ac.Model:
     """`model(plant='15dof')`: the 15-DOF powertrain with the tips' throttle (see `model`)."""
     from acausal.models.dct_powertrain_15dof import add_plant
     from acausal.models.dct_shift_15dof import RoadLoad
     _check(scenario, backlash, drag)
     _check_plant("15dof", scenario, meshes)
-    tag = ("plain" if backlash is None else f"b{backlash:g}") + ("" if drag else "_nodrag") + ("" if meshes else "_dog")
+    mesh_loads = _check_mesh_loads(mesh_loads, drag)
+    tag = (("plain" if backlash is None else f"b{backlash:g}") + ("" if drag else "_nodrag") + ("" if meshes else "_dog")
+           + ("_static" if mesh_loads == "static" else ""))
     m = ac.Model(name or f"dct_backlash15_{scenario}_{tag}")
     eng = dataclasses.replace(tr.engine, harmonic_orders=(), harmonic_amplitudes=(), harmonic_phases=())
     u0, u1 = throttles(scenario, rec)
@@ -583,15 +706,26 @@ def model_15dof(*, scenario: str = "tip_in", backlash: float | None = 1.0, drag:
         parts = add_plant(m, tr, source.flange, couple=_spring_sync(held, tr.synchronisers),
                           clutch_forces={k: 1.0, 3 - k: 0.0})
     else:
+        contacts = _contacts_15dof(backlash, scenario, rec, tr, drag, meshes, mesh_loads)
         parts = add_plant(m, tr, source.flange, clutch_forces={k: 1.0, 3 - k: 0.0},
-                          backlash=_contacts_15dof(backlash, scenario, rec, tr, drag, meshes))
+                          couple=_spring_sync(held, tr.synchronisers, {p: c["dog"] for p, c in contacts.items()}),
+                          backlash={p: dict(c, dog=None, mesh=None if c["mesh"] is None else
+                                            dict(c["mesh"], component=TransmittingBacklashGear))
+                                    for p, c in contacts.items()})
     v = tr.vehicle
     road = m.add(RoadLoad("road_load", mass=v.mass, tyre_radius=v.tyre_radius, C_r=v.C_r, C_d=v.C_d,
                           A_front=v.A_front, rho_air=v.rho_air, g=v.g, grade=v.grade))
     m.connect(parts["vehicle"].flange_b, road.flange)
     if drag:
         from acausal.models.powertrain_drag import add_drag
-        add_drag(m, state_15dof(rec), linearised=False, tr=tr)
+        signals = None
+        if mesh_loads == "transmitted":
+            signals = {}
+            for n, (p, k_in) in transmitted_loads_15dof(rec, tr).items():
+                own = m.components.get(n) if n.startswith("mesh") else None
+                src = own if isinstance(own, TransmittingBacklashGear) else m.components[f"sync{p}"]
+                signals[n] = (src.tau_transmitted, k_in)
+        add_drag(m, state_15dof(rec), linearised=False, tr=tr, load_signals=signals)
     return m
 
 
@@ -599,7 +733,7 @@ def model_15dof(*, scenario: str = "tip_in", backlash: float | None = 1.0, drag:
 def model(*, scenario: str = "tip_in", backlash: float | None = 1.0, drag: bool = True,
           rec: BacklashRecord = BACKLASH, tr: Transmission = TRANSMISSION,
           settings: sc.ShiftSettings = sc.ShiftSettings(), plant: str = "4dof", meshes: bool = True,
-          name: str | None = None) -> ac.Model:
+          mesh_loads: str | None = None, name: str | None = None) -> ac.Model:
     """The DCT powertrain with gear-mesh and dog-tooth backlash: lumped (plant='4dof') or 15-DOF.
 
     Parameters
@@ -628,19 +762,31 @@ def model(*, scenario: str = "tip_in", backlash: float | None = 1.0, drag: bool 
         gears' meshes as BacklashGear (record mesh stiffness and damping at the gear angle) and the
         synchronisers' dog teeth as ElastoBacklash (the plant's synchroniser spring, record dog backlash);
         the road load of dct_shift_15dof; drag: the nonlinear elements of `powertrain_drag.add_drag` (mesh
-        loads of the state, constant). backlash=None: the rigid meshes and the synchroniser springs of the
+        loads: `mesh_loads`). backlash=None: the rigid meshes and the synchroniser springs of the
         free-vibration model. Tips only (scenario 'shift' raises). Runtime parameters mesh<g>.b, sync<k>.b
         and their phi_rel0 (`backlash_params(..., plant='15dof')`).
     meshes : bool
         plant='15dof' only: False keeps the plant's rigid meshes (dog-tooth backlash only; with backlash=0 the
         model is then the plain one, equation for equation). Default True.
+    mesh_loads : str, optional
+        plant='15dof' with drag=True only. 'transmitted' (the default there): the two held gears' meshes and
+        both final drives are `GearMeshFrictionTransmitted` elements loaded by the torque they transmit
+        (`transmitted_loads_15dof`: the keys of `dct_shift_15dof.transmitted_meshes` for the held gears): a
+        gear mesh by its own contact torque (`TransmittingBacklashGear.tau_transmitted`, times 1/ratio; the
+        rigid meshes: the path's dog-teeth torque), a final drive by its path's dog-teeth torque
+        (`TransmittingElastoBacklash.tau_transmitted`), floored at the mesh's idle torque, so the loads follow
+        the tip, reverse with the flank and fall to the idle torque while a contact is in its gap; the
+        quasi-static start is iterated to its own loads.
+        'static': the state's constant loads (`state_operating_point` at the record's 50 N m engine torque:
+        the engaged gear's mesh and final drive), the behaviour before.
     name : str, optional
     """
     _check(scenario, backlash, drag)
     _check_plant(plant, scenario, meshes)
+    _check_mesh_loads(mesh_loads, drag, plant)
     if plant == "15dof":
         return model_15dof(scenario=scenario, backlash=backlash, drag=drag, rec=rec, tr=tr, meshes=meshes,
-                           name=name)
+                           mesh_loads=mesh_loads, name=name)
     tag = ("plain" if backlash is None else f"b{backlash:g}") + ("" if drag else "_nodrag")
     name = name or f"dct_backlash_{scenario}_{tag}"
     p = plant_params(scenario, rec, tr)
@@ -695,23 +841,23 @@ RUN = dict(t_end=t_end_of("tip_in"), x0=initial_state("tip_in"), **SOLVER,
 def simulate(scenario: str = "tip_in", *, backlash: float | None = 1.0, drag: bool = True,
              rec: BacklashRecord = BACKLASH, tr: Transmission = TRANSMISSION,
              settings: sc.ShiftSettings = sc.ShiftSettings(), params=None, plant: str = "4dof", meshes: bool = True,
-             **kw):
+             mesh_loads: str | None = None, **kw):
     """Compile (cached) and simulate one scenario from its quasi-static state; returns the result (solver
     settings `solver_of(plant)`, overridden by kw)."""
     cm = ac.compile_model(model(scenario=scenario, backlash=backlash, drag=drag, rec=rec, tr=tr,
-                                settings=settings, plant=plant, meshes=meshes))
+                                settings=settings, plant=plant, meshes=meshes, mesh_loads=mesh_loads))
     run = solver_of(plant)
     run.update(kw)
     t_end = run.pop("t_end", t_end_of(scenario, rec, settings))
     return ac.simulate(cm, t_end, x0=initial_state(scenario, backlash=backlash, drag=drag, rec=rec, tr=tr,
-                                                   plant=plant, meshes=meshes),
+                                                   plant=plant, meshes=meshes, mesh_loads=mesh_loads),
                        params=params,
                        **run)
 
 
 def backlash_params(scale: float, scenario: str = "tip_in", rec: BacklashRecord = BACKLASH,
                     tr: Transmission = TRANSMISSION, *, drag: bool = True, plant: str = "4dof",
-                    meshes: bool = True) -> dict:
+                    meshes: bool = True, mesh_loads: str | None = None) -> dict:
     """Runtime parameters that set the backlash of a compiled `model(scenario, backlash=..., drag=drag,
     plant=plant)` to `scale` x the record's (b and the matching phi_rel0 of the four elements; the initial
     state stays valid)."""
@@ -719,7 +865,7 @@ def backlash_params(scale: float, scenario: str = "tip_in", rec: BacklashRecord 
     _check_plant(plant, scenario, meshes)
     if plant == "15dof":
         out = {}
-        for k, c in _contacts_15dof(scale, scenario, rec, tr, drag, meshes).items():
+        for k, c in _contacts_15dof(scale, scenario, rec, tr, drag, meshes, mesh_loads).items():
             if meshes:
                 out.update({f"mesh{c['gear']}.{n}": c["mesh"][n] for n in ("b", "phi_rel0")})
             out.update({f"sync{k}.{n}": c["dog"][n] for n in ("b", "phi_rel0")})
@@ -1086,20 +1232,22 @@ def _clunk_metric(res, t_from: float) -> float:
 
 def backlash_study(scenario: str = "tip_in", sizes=None, *, drag: bool = True, rec: BacklashRecord = BACKLASH,
                    tr: Transmission = TRANSMISSION, scheduler="serial", metrics: dict | None = None,
-                   plant: str = "4dof", **kw):
+                   plant: str = "4dof", mesh_loads: str | None = None, **kw):
     """Impact torque against backlash size: one compiled model (`model(scenario, backlash=1)`), the sizes
     (multiples of the record's backlash, default rec.sizes) as runtime parameters through `ac.sweep`
     (`backlash_params`). Metrics per case: impact torque of each contact (`impact_torque` after the tip or the
     shift command), contact losses, peak driveline torque rate. Returns (SweepResult, DataFrame with a `scale`
     column). `metrics` adds name -> function(result) metrics (module-level functions for worker processes).
-    plant: '4dof' or '15dof' (`model`)."""
+    plant: '4dof' or '15dof', mesh_loads: as `model`."""
     import pandas as pd
     sizes = tuple(rec.sizes if sizes is None else sizes)
     for s in sizes:
         _check(scenario, s, drag)
     _check_plant(plant, scenario)
-    cm = ac.compile_model(model(scenario=scenario, backlash=1.0, drag=drag, rec=rec, tr=tr, plant=plant))
-    table = pd.DataFrame([backlash_params(s, scenario, rec, tr, drag=drag, plant=plant) for s in sizes])
+    cm = ac.compile_model(model(scenario=scenario, backlash=1.0, drag=drag, rec=rec, tr=tr, plant=plant,
+                                mesh_loads=mesh_loads))
+    table = pd.DataFrame([backlash_params(s, scenario, rec, tr, drag=drag, plant=plant, mesh_loads=mesh_loads)
+                          for s in sizes])
     t_from = _after(scenario, rec)
     extra, metrics = dict(metrics or {}), {"clunk rate": functools.partial(_clunk_metric, t_from=t_from),
                                            "energy residual": functools.partial(_energy_metric, scenario=scenario)}
@@ -1110,7 +1258,8 @@ def backlash_study(scenario: str = "tip_in", sizes=None, *, drag: bool = True, r
     run = solver_of(plant)
     run.update(kw)
     sw = ac.sweep(cm, table, t_end=run.pop("t_end", t_end_of(scenario, rec)),
-                  x0=initial_state(scenario, backlash=1.0, drag=drag, rec=rec, tr=tr, plant=plant), metrics=metrics,
+                  x0=initial_state(scenario, backlash=1.0, drag=drag, rec=rec, tr=tr, plant=plant,
+                                   mesh_loads=mesh_loads), metrics=metrics,
                   scheduler=scheduler, **run)
     df = sw.to_pandas()
     df.insert(0, "scale", [sizes[i] for i in range(len(df))])
@@ -1304,7 +1453,7 @@ def _report_15dof(out: Path, scenarios, *, rec: BacklashRecord, tr: Transmission
             "stiffness, damping and backlash at the gear's angle), the synchronisers' dog teeth as ElastoBacklash "
             "(the plant's synchroniser spring, record dog backlash); engine map and throttle ramp as above, the "
             "road load of dct_shift_15dof, the drag record's nonlinear elements (`powertrain_drag.add_drag`, "
-            "the state's constant mesh loads). Solver: " + ", ".join(f"{a}={b}" for a, b in
+            "mesh loads of `mesh_loads`, default transmitted: the held gears' meshes and final drives loaded by the dog-teeth torque). Solver: " + ", ".join(f"{a}={b}" for a, b in
                                                                     solver_of("15dof").items())
             + " (through the compiled segment kernel; `benchmarks/backlash_15dof.py` compares BDF).", "",
             f"Shuffle of the free-vibration model of {state_15dof(rec)} (`dct_powertrain_15dof.model`, no drag, "
@@ -1390,7 +1539,8 @@ __all__ = ["model", "simulate", "initial_state", "quasi_static", "backlash_param
            "RUN", "SCENARIOS", "shift_gearbox", "add_backlash_drag", "drag_torques", "drag_elements", "drag_names",
            "PLANTS", "SOLVER_15DOF", "solver_of", "gears_15dof", "state_15dof", "contact_names", "quasi_static_15dof",
            "initial_state_15dof", "model_15dof", "drag_torques_15dof", "energy_balance_15dof", "free_vibration_shuffle",
-           "plant_of", "driveline_torque"]
+           "plant_of", "driveline_torque", "MESH_LOADS", "TransmittingElastoBacklash", "TransmittingSpringDamper",
+           "tips_shift", "transmitted_loads_15dof", "TransmittingBacklashGear"]
 
 if __name__ == "__main__":
     sys.exit(main())

@@ -11,7 +11,10 @@ grows with the backlash size (0, 1 and 2 x nominal in CI, the record's sizes slo
 ac.sweep); the energy balance of every run (engine work = kinetic and spring energy change + dissipation, incl.
 the contacts' energy beyond the gap), written out here from the model's components; the shuffle frequency
 against the lowest mode of the free-vibration model of the state (`dct_powertrain_15dof.model`, linearised);
-`add_plant`'s default unchanged; typed errors.
+`add_plant`'s default unchanged; typed errors. Mesh loads (mesh_loads='transmitted', the default): every held
+gear's mesh and both final drives are loaded by the torque they transmit, checked against the torque balance of
+each path written here from the logged component torques and accelerations, against `state_operating_point` at
+the start's net engine torque, and at the idle floor while a contact is in its gap.
 
 CI runs are 0.8 s long (the tip at 0.2 s, 1.5 shuffle periods after it), those of the shuffle fit the record's
 1.2 s; the full runs without drag are slow.
@@ -24,11 +27,15 @@ import pytest
 
 import acausal as ac
 from acausal.errors import ModelError
+from acausal.library.drag import GearMeshFrictionTransmitted
 from acausal.library.rotational import ElastoBacklash, IdealGear, Inertia, SpringDamper
 from acausal.library.rotational.gears import BacklashGear
 from acausal.models import dct_backlash as bl
 from acausal.models import dct_powertrain_15dof as d15
+from acausal.models import powertrain_drag as pdg
 from acausal.models.params.backlash import BACKLASH as REC
+from acausal.models.params.drag import PLACEHOLDER_DRAG as DRAG
+from acausal.models.params.drag import state_operating_point
 from acausal.models.params.transmission import TRANSMISSION as TR
 
 T_END = 0.8
@@ -36,24 +43,27 @@ _RUNS = {}
 _MODELS = {}
 
 
-def model_of(scenario, backlash, drag=True, meshes=True):
+def model_of(scenario, backlash, drag=True, meshes=True, mesh_loads=None):
     """The model a run uses (for the energy balance written out from its components)."""
-    return bl.model(scenario=scenario, backlash=backlash, drag=drag, plant="15dof", meshes=meshes)
+    return bl.model(scenario=scenario, backlash=backlash, drag=drag, plant="15dof", meshes=meshes,
+                    mesh_loads=mesh_loads)
 
 
-def run(scenario, backlash, t_end=T_END, drag=True, meshes=True):
+def run(scenario, backlash, t_end=T_END, drag=True, meshes=True, mesh_loads=None):
     """The runs of this module, simulated once. Tip-in and tip-out differ only in runtime parameter values (the
     throttle levels, the contacts' b and flank offsets), and the compile cache keys a model by structure and
     name: each structure (plain, contacts, dog teeth only; with or without drag) is compiled once under the
     name of its tip-out model, then run as `bl.simulate` runs it (its own values, its quasi-static x0,
     bl.solver_of('15dof'))."""
-    key = (scenario, backlash, t_end, drag, meshes)
+    key = (scenario, backlash, t_end, drag, meshes) + (() if mesh_loads is None else (mesh_loads,))
     if key not in _RUNS:
-        shared = model_of("tip_out", None if backlash is None else 1.0, drag, meshes).name
-        m = bl.model(scenario=scenario, backlash=backlash, drag=drag, plant="15dof", meshes=meshes, name=shared)
+        shared = model_of("tip_out", None if backlash is None else 1.0, drag, meshes, mesh_loads).name
+        m = bl.model(scenario=scenario, backlash=backlash, drag=drag, plant="15dof", meshes=meshes,
+                     mesh_loads=mesh_loads, name=shared)
         cm = ac.compile_model(m)
         res = ac.simulate(cm, t_end, x0=bl.initial_state(scenario, backlash=backlash, drag=drag, plant="15dof",
-                                                         meshes=meshes), **bl.solver_of("15dof"))
+                                                         meshes=meshes, mesh_loads=mesh_loads),
+                          **bl.solver_of("15dof"))
         _RUNS[key], _MODELS[key] = res, m
     return _RUNS[key]
 
@@ -289,6 +299,145 @@ def test_energy_balance(scenario, backlash, drag, meshes):
         assert contact_loss > 10 * 1e-7 * scale
 
 
+# -- mesh loads that follow the transmitted torque -----------------------------------------------------------------
+ENGINE_SIDE = ("engine", "dmf_primary", "dmf_secondary", "clutch_drum")
+PATH_GEARS = {1: (1, 3, 5), 2: (2, 4, 6)}
+
+
+def held():
+    """Path -> held gear of the tips (record gear on its path, the next one pre-selected on the other)."""
+    k, g = engaged()
+    return {k: g, 3 - k: g + 1}
+
+
+def path_torque(res, k, through):
+    """Torque [N m] path k passes on (drive positive) from the torque balance of the bodies before it, written
+    here from the logged torques and accelerations: at its held gear g's mesh ('mesh', at the gear's angle: the
+    clutch side, the hub, the pinions and the free idler gears, each J a at its own speed, reflected by the ideal
+    gears' ratios) or at its dog teeth ('teeth': gear g too). External torques: the engine source (the engaged
+    path carries the engine side, the clutch is stuck), the clutches with one side in the set, every drag
+    element acting on a body of the set (-tau on its body, +tau on its reference body)."""
+    g = held()[k]
+    r = TR.gearbox.ratio(g)
+    f = {f"hub{k}": 1.0, f"pinions{k}": 1.0, **{f"gear{x}": 1 / TR.gearbox.ratio(x) for x in PATH_GEARS[k]
+                                               if x != g or through == "teeth"}}
+    if k == engaged()[0]:
+        f.update({n: 1.0 for n in ENGINE_SIDE})
+    total = np.zeros_like(res.t, dtype=float)
+    for name, fac in f.items():
+        total -= res.params[f"{name}.J"] * np.asarray(res[f"{name}.a"]) * fac
+    if "engine" in f:
+        total += np.asarray(res["engine_source.tau"])
+    for j in (1, 2):
+        on_drum, on_hub = "clutch_drum" in f, f"hub{j}" in f
+        if on_drum != on_hub:
+            total += np.asarray(res[f"clutch{j}.tau"]) * (1.0 if on_drum else -1.0)
+    for name in DRAG.specs():
+        body, against = (pdg.BODY_MAP_15DOF[x] for x in DRAG.location(name))
+        tau = np.asarray(res[f"drag_{name}.tau"])
+        if body in f:
+            total -= tau * f[body]
+        if against in f:
+            total += tau * f[against]
+    return r * total
+
+
+@pytest.mark.parametrize("scenario", ["tip_in", "tip_out"])
+def test_mesh_loads_are_the_torque_balance_of_each_path(scenario):
+    """With backlash: each held gear's mesh carries its contact torque (k = 1/ratio) and each final drive its
+    path's dog-teeth torque (k = 1) as T_load = sqrt((k T)**2 + T_idle**2), T from the path's torque balance
+    (`path_torque`), sample by sample through the tip and the rattle; the loss is the element's law at that load
+    (GearMeshFriction.torque of the record's element); the idler meshes keep their idle torque."""
+    res = run(scenario, 1.0)
+    m = _MODELS[scenario, 1.0, T_END, True, True]
+    loaded = bl.transmitted_loads_15dof()
+    assert set(loaded) == {f"mesh{g}" for g in held().values()} | {"final_drive1", "final_drive2"}
+    for k, g in held().items():
+        r = TR.gearbox.ratio(g)
+        for name, T, k_in, own in ((f"mesh{g}", path_torque(res, k, "mesh"), 1 / r, f"mesh{g}"),
+                                   (f"final_drive{k}", path_torque(res, k, "teeth"), 1.0, f"sync{k}")):
+            assert loaded[name][0] == k and loaded[name][1] == pytest.approx(k_in, rel=1e-12), name
+            # the signal is the element's own torque (drive positive) and the balance says it is what passes
+            sig = np.asarray(res[f"{own}.tau_transmitted"])
+            assert np.max(np.abs(sig - T)) < 1e-6 * np.max(np.abs(T)), name
+            spec = DRAG.specs()[name]
+            want = np.hypot(k_in * T, spec.T_idle)
+            got = np.asarray(res[f"drag_{name}.T_load"])
+            assert isinstance(m.components[f"drag_{name}"], GearMeshFrictionTransmitted)
+            assert np.max(np.abs(got - want)) < 1e-6 * np.max(want), name
+            assert np.max(got) > 20 * spec.T_idle or k != engaged()[0], name
+            # the loss law at the load (five samples through the run)
+            e = DRAG.elements()[name]
+            w = np.asarray(res[f"drag_{name}.w_rel"])
+            for i in np.linspace(0, len(w) - 1, 5).astype(int):
+                assert res[f"drag_{name}.tau"][i] == pytest.approx(
+                    float(e.torque(w[i], T_oil=DRAG.T_oil, T_load=float(got[i]))), rel=1e-9), name
+    for spec in DRAG.meshes:
+        if spec.name not in loaded:
+            assert type(m.components[f"drag_{spec.name}"]) is not GearMeshFrictionTransmitted
+    # the engaged path's loads reverse with the flank: the tip-in starts on the coast flank, the tip-out on the
+    # drive flank, and the other flank is reached after the tip
+    k, g = engaged()
+    T = path_torque(res, k, "mesh")
+    before, after = res.t < REC.t_tip, res.t > REC.t_tip + REC.tip_duration
+    s = 1 if scenario == "tip_out" else -1
+    assert np.all(s * T[before] > 0) and np.median(s * T[after]) < 0
+
+
+@pytest.mark.parametrize("scenario", ["tip_in", "tip_out"])
+def test_loads_before_the_tip_are_the_operating_point(scenario):
+    """Before the tip (quasi-static): the engaged gear's mesh and final drive carry `state_operating_point` of the
+    tips' state at the start's net engine torque (the path's torque balance at the pinion: the engine torque
+    less the clutch side's inertia and drag torques), the idle path's mesh and final drive the idle path's own
+    drag and inertia torque (a few N m, near the idle floor); all constant until the tip, and equal to the
+    quasi-static start's own loads."""
+    res = run(scenario, 1.0)
+    k, g = engaged()
+    idle_k, idle_g = 3 - k, held()[3 - k]
+    before = res.t < REC.t_tip - 1e-9
+    qs = bl.quasi_static_15dof(scenario)
+    T_net = path_torque(res, k, "mesh")[before] / TR.gearbox.ratio(g)
+    # quasi-static: only the engine map's drift along the changing speed moves it (measured: 0.06 N m of the
+    # tip-in's coast torque, 0.5 N m of the tip-out's 70 N m)
+    assert np.ptp(T_net) < 0.01 * abs(T_net[0]) + 0.1
+    idx = np.linspace(0, before.sum() - 1, 12).astype(int)
+    for name in (f"mesh{g}", f"final_drive{k}"):
+        got = np.asarray(res[f"drag_{name}.T_load"])[before]
+        for i in idx:
+            _, loads = state_operating_point(bl.state_15dof(), engine_torque=float(T_net[i]))
+            want = math.hypot(loads[name]["T_load"], DRAG.specs()[name].T_idle)
+            assert got[i] == pytest.approx(want, rel=2e-3), name
+        assert got[0] == pytest.approx(qs["mesh_loads"][name], rel=1e-4), name
+    for name in (f"mesh{idle_g}", f"final_drive{idle_k}"):
+        assert name not in loads
+        got = np.asarray(res[f"drag_{name}.T_load"])[before]
+        assert DRAG.specs()[name].T_idle < got[0] < 3.0, name
+        assert got[0] == pytest.approx(qs["mesh_loads"][name], rel=1e-4), name
+    # the static option's 50 N m engine torque is not what the tips transmit (coast before the tip-in, the
+    # high throttle before the tip-out)
+    assert abs(abs(T_net[0]) - TR.engine_torque) > 10
+
+
+@pytest.mark.parametrize("scenario", ["tip_in", "tip_out"])
+def test_loads_fall_to_idle_in_the_gap(scenario):
+    """While a contact is in its gap it transmits nothing: the held gear's mesh friction and (dog teeth in their
+    gap) the final drive fall to the idle floor T_idle exactly. The dog teeth meanwhile pass the free gear's
+    inertia torque while its mesh is in the gap (tens of N m): loading the mesh by them would not unload it."""
+    res = run(scenario, 1.0)
+    for k, g in held().items():
+        for element, name in ((f"mesh{g}.backlash", f"mesh{g}"), (f"sync{k}", f"final_drive{k}")):
+            gap = bl.contact_state(res, element) == 0
+            inside = gap & (np.abs(np.abs(res[f"{element}.phi_rel"] - res.params[f"{element.split('.')[0]}.phi_rel0"])
+                                   - res.params[f"{element.split('.')[0]}.b"] / 2) > 1e-6 * res.params[
+                                       f"{element.split('.')[0]}.b"])
+            assert inside.sum() > 20, element
+            idle = DRAG.specs()[name].T_idle
+            assert np.allclose(res[f"drag_{name}.T_load"][inside], idle, rtol=1e-12, atol=0), name
+    k, g = engaged()
+    gap = bl.contact_state(res, f"mesh{g}.backlash") == 0
+    assert np.max(np.abs(res[f"sync{k}.tau_transmitted"][gap])) > 5.0
+
+
 # -- shuffle -------------------------------------------------------------------------------------------------------
 @pytest.fixture(scope="module")
 def free_vibration():
@@ -313,6 +462,12 @@ def test_shuffle_frequency_is_the_lowest_mode_of_the_free_vibration_model(scenar
 def test_typed_errors():
     with pytest.raises(ModelError, match="plant"):
         bl.model(plant="7dof")
+    with pytest.raises(ModelError, match="mesh_loads.*dynamic"):
+        bl.model(plant="15dof", mesh_loads="dynamic")
+    with pytest.raises(ModelError, match="mesh_loads.*plant='15dof'"):
+        bl.model(mesh_loads="transmitted")
+    with pytest.raises(ModelError, match="mesh_loads.*drag=True"):
+        bl.initial_state(plant="15dof", drag=False, mesh_loads="static")
     with pytest.raises(ModelError, match="shift"):
         bl.model(scenario="shift", plant="15dof")
     with pytest.raises(ModelError, match="meshes"):
