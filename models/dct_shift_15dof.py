@@ -40,11 +40,13 @@ clutch, the other synchroniser holding b, e.g. '3rd_c1_sync2_4th'): bearings of 
 the carrier, the idler gears' needle bearings (against their output shaft), mesh friction, churning, both
 clutches' open-disc drag (drum to hub: zero while a clutch is stuck) and the nested input shafts. Mesh loads
 (`mesh_loads`): with 'transmitted' (the default) the meshes of the shift's two gears and both final drives are
-`GearMeshFrictionTransmitted` elements whose load is the torque their path's synchroniser teeth transmit
-(`TransmittingSynchroniser.tau_transmitted`, reflected to the mesh's pinion; floored smoothly at the mesh's idle
-torque), so through the hand-over the loss moves from the off-going path's meshes to the on-coming path's; the
-teeth torque is a function of the states (teeth deflection and slip), so the friction it loads forms no algebraic
-loop. With 'static' every load is a constant parameter `drag_<mesh>.T_load`, the pre-shift state's (the engaged
+`GearMeshFrictionTransmitted` elements whose load is the torque their path's synchroniser passes from the gear
+to the hub (`TransmittingSynchroniser.tau_transmitted`, reflected to the mesh's pinion; floored smoothly at the
+mesh's idle torque): the teeth torque when meshed, the cone torque while synchronising and the chamfer torques
+while unblocking and indexing (these through a 0.5 ms lag, which keeps the friction out of the sleeve's
+algebraic loop), so the pre-selected gear's mesh carries the cone torque that synchronises the idle path, and
+through the hand-over the loss moves from the off-going path's meshes to the on-coming path's. With 'static'
+every load is a constant parameter `drag_<mesh>.T_load`, the pre-shift state's (the engaged
 gear's mesh and final drive at the record's 50 N m engine torque, the other meshes at their idle torque), the
 former behaviour. Why 'transmitted' is the default: before the shift the old gear's mesh transmits the run's
 engine torque (about 80 N m at half throttle, not the record's 50 N m), and after the hand-over the static loads
@@ -61,9 +63,8 @@ Modelling notes: the Synchroniser takes its blocker ring's inertia relative to t
 engaged, the ring turns with the gear and the term J_ring (a_gear - a_hub) adds a relative inertia between gear
 and synchroniser hub that the free-vibration model does not have: it lowers the highest (gear-on-sync) modes
 (measured in the tests and the report). Not modelled: engine harmonics (option `harmonics`), dog-tooth backlash
-(mesh backlash: option `backlash`; the tips with backlash: chapter 11, `dct_backlash`); the cone torque while a
-synchroniser synchronises does not load the mesh friction (only the meshed teeth's torque does: the cone phase
-lasts 10-15 ms).
+(mesh backlash: option `backlash`; the tips with backlash: chapter 11, `dct_backlash`); the blocker ring's
+inertia torque in the mesh loads (`TransmittingSynchroniser`).
 
 PLACEHOLDER DATA: the transmission record, the synchroniser geometry (acausal.models.params.synchroniser), the
 controller settings (ShiftSettings) and this model's record (acausal.models.params.shift_15dof): FOUND public
