@@ -53,9 +53,9 @@ free-vibration model's spring; `meshes=False` keeps the rigid meshes). Road load
 `powertrain_drag.add_drag(state, linearised=False)`; mesh loads (`mesh_loads`): 'transmitted' (the default) loads
 the held gears' meshes by their contact torque and both final drives by their path's dog-teeth torque
 (`TransmittingBacklashGear`, `TransmittingElastoBacklash`; the keys of `dct_shift_15dof.transmitted_meshes`), so
-they follow the tip and the flank changes; 'static' keeps the state's constant loads. The quasi-static start is walked through the 15-DOF
-chain (`quasi_static_15dof`, iterated to its own transmitted loads); the contacts are `contact_names('15dof')`
-(mesh<g>.backlash, sync<k>); the shuffle reference is the free-vibration model's lowest mode
+they follow the tip and the flank changes; 'static' keeps the state's constant loads. The quasi-static start is
+walked through the 15-DOF chain (`quasi_static_15dof`, iterated to its own transmitted loads); the contacts are
+`contact_names('15dof')` (mesh<g>.backlash, sync<k>); the shuffle reference is the free-vibration model's lowest mode
 (`free_vibration_shuffle`). RK45 through the compiled segment kernel, chosen by measurement
 (benchmarks/backlash_15dof.py: 10-20 x faster than BDF on these runs).
 
@@ -692,8 +692,8 @@ def model_15dof(*, scenario: str = "tip_in", backlash: float | None = 1.0, drag:
     _check(scenario, backlash, drag)
     _check_plant("15dof", scenario, meshes)
     mesh_loads = _check_mesh_loads(mesh_loads, drag)
-    tag = (("plain" if backlash is None else f"b{backlash:g}") + ("" if drag else "_nodrag") + ("" if meshes else "_dog")
-           + ("_static" if mesh_loads == "static" else ""))
+    tag = (("plain" if backlash is None else f"b{backlash:g}") + ("" if drag else "_nodrag")
+           + ("" if meshes else "_dog") + ("_static" if mesh_loads == "static" else ""))
     m = ac.Model(name or f"dct_backlash15_{scenario}_{tag}")
     eng = dataclasses.replace(tr.engine, harmonic_orders=(), harmonic_amplitudes=(), harmonic_phases=())
     u0, u1 = throttles(scenario, rec)
@@ -1212,6 +1212,41 @@ def energy_balance_15dof(res, *, backlash: float | None, rec: BacklashRecord = B
                 residual=work - ds - lost - potential)
 
 
+def mesh_friction_energy(res) -> float:
+    """Energy [J] the mesh friction took over a run: the loss integrals of the drag record's gear meshes and final
+    drives in the run (`drag_mesh<g>`, `drag_final_drive<k>`)."""
+    from acausal.models.params.drag import PLACEHOLDER_DRAG
+    names = [f"drag_{s.name}.loss_power" for s in PLACEHOLDER_DRAG.meshes]
+    return float(sum(np.sum(np.diff(res.t) * 0.5 * (res[n][1:] + res[n][:-1])) for n in names if n in res))
+
+
+def mesh_load_comparison(scenario: str = "tip_in", *, backlash: float | None = 1.0, rec: BacklashRecord = BACKLASH,
+                         tr: Transmission = TRANSMISSION, **kw) -> dict:
+    """A 15-DOF tip run twice, with the transmitted mesh loads and with the state's static ones (`model(plant=
+    '15dof', mesh_loads=...)`, `simulate` with kw): label -> (transmitted, static, unit) of the engaged gear's mesh
+    load at the start and its peak, the mesh-friction and the whole drag energy, the clunk (peak driveline torque
+    rate after the tip), the engaged contacts' impact torques (with backlash) and the energy residual."""
+    k, g = (1 if rec.gear % 2 else 2), rec.gear
+    runs = {ml: simulate(scenario, backlash=backlash, rec=rec, tr=tr, plant="15dof", mesh_loads=ml, **kw)
+            for ml in ("transmitted", "static")}
+    rows = {}
+
+    def row(label, f, unit):
+        rows[label] = (f(runs["transmitted"]), f(runs["static"]), unit)
+    row(f"load of mesh{g} at the start", lambda r: float(r[f"drag_mesh{g}.T_load"][0]), "N m")
+    row(f"peak load of mesh{g}", lambda r: float(np.max(r[f"drag_mesh{g}.T_load"])), "N m")
+    row(f"load of final_drive{k} at the start", lambda r: float(r[f"drag_final_drive{k}.T_load"][0]), "N m")
+    row("mesh friction energy", mesh_friction_energy, "J")
+    row("drag energy (all elements)", lambda r: energy_balance(r, scenario, backlash=backlash, rec=rec, tr=tr)["drag"],
+        "J")
+    row("clunk: peak driveline torque rate", lambda r: clunk(r, rec.t_tip)["peak driveline rate"], "N m/s")
+    if backlash:
+        for e in (f"mesh{g}.backlash", f"sync{k}"):
+            row(f"impact torque {e}", lambda r, e=e: impact_torque(r, e, rec.t_tip), "N m")
+    row("energy residual", lambda r: energy_balance(r, scenario, backlash=backlash, rec=rec, tr=tr)["residual"], "J")
+    return rows
+
+
 # -- the backlash study ----------------------------------------------------------------------------------------------
 def _impact_metric(res, element: str, t_from: float) -> float:
     value = impact_torque(res, element, t_from)
@@ -1453,8 +1488,9 @@ def _report_15dof(out: Path, scenarios, *, rec: BacklashRecord, tr: Transmission
             "stiffness, damping and backlash at the gear's angle), the synchronisers' dog teeth as ElastoBacklash "
             "(the plant's synchroniser spring, record dog backlash); engine map and throttle ramp as above, the "
             "road load of dct_shift_15dof, the drag record's nonlinear elements (`powertrain_drag.add_drag`, "
-            "mesh loads of `mesh_loads`, default transmitted: the held gears' meshes and final drives loaded by the dog-teeth torque). Solver: " + ", ".join(f"{a}={b}" for a, b in
-                                                                    solver_of("15dof").items())
+            "mesh loads `mesh_loads`, default 'transmitted': the held gears' meshes loaded by their contact "
+            "torque, the final drives by the dog-teeth torque). Solver: "
+            + ", ".join(f"{a}={b}" for a, b in solver_of("15dof").items())
             + " (through the compiled segment kernel; `benchmarks/backlash_15dof.py` compares BDF).", "",
             f"Shuffle of the free-vibration model of {state_15dof(rec)} (`dct_powertrain_15dof.model`, no drag, "
             f"linearised, lowest mode): {f_fv:.4g} Hz.", ""]
@@ -1540,7 +1576,8 @@ __all__ = ["model", "simulate", "initial_state", "quasi_static", "backlash_param
            "PLANTS", "SOLVER_15DOF", "solver_of", "gears_15dof", "state_15dof", "contact_names", "quasi_static_15dof",
            "initial_state_15dof", "model_15dof", "drag_torques_15dof", "energy_balance_15dof", "free_vibration_shuffle",
            "plant_of", "driveline_torque", "MESH_LOADS", "TransmittingElastoBacklash", "TransmittingSpringDamper",
-           "tips_shift", "transmitted_loads_15dof", "TransmittingBacklashGear"]
+           "tips_shift", "transmitted_loads_15dof", "TransmittingBacklashGear", "mesh_load_comparison",
+           "mesh_friction_energy"]
 
 if __name__ == "__main__":
     sys.exit(main())

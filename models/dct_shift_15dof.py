@@ -142,7 +142,7 @@ class TransmittingSynchroniser(Synchroniser):
     loaded by them directly closes a nonlinear algebraic loop through the path's accelerations. Measured on the
     hydraulic 3-4 pre-selection: two Newton blocks (one per synchroniser), 240 s compile instead of about
     40 s, and the Newton iteration fails at t = 0.011 s. The first-order lag tau_load (time constant t_load,
-    0.5 ms against the 10-15 ms cone phase; a state) breaks the loop: the mesh friction sees the cone and
+    0.5 ms against the 11-26 ms cone phases measured; a state) breaks the loop: the mesh friction sees the cone and
     chamfer torque delayed by t_load (docs/shift_15dof.md, mesh loads)."""
 
     tau_transmitted = Output(unit="N*m", doc="Torque the synchroniser passes from the gear to the hub, "
@@ -151,7 +151,7 @@ class TransmittingSynchroniser(Synchroniser):
     tau_load = Variable(unit="N*m", doc="tau_slip through the first-order lag t_load", start=0.0)
     t_load = Parameter(unit="s", default=5.0e-4, min=0.0, min_exclusive=True,
                        doc="Time constant of the lag of the cone/chamfer torque in tau_transmitted (INFERRED "
-                           "0.5 ms: a numerical loop breaker, well below the 10-15 ms cone phase)")
+                           "0.5 ms: a numerical loop breaker, well below the 11-26 ms cone phases)")
 
     def equations(self):
         return [*super().equations(), Eq(self.t_load * der(self.tau_load), self.tau_slip - self.tau_load),

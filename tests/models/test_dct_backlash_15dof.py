@@ -438,6 +438,32 @@ def test_loads_fall_to_idle_in_the_gap(scenario):
     assert np.max(np.abs(res[f"sync{k}.tau_transmitted"][gap])) > 5.0
 
 
+@pytest.mark.slow
+@pytest.mark.parametrize("scenario", ["tip_in", "tip_out"])
+def test_transmitted_against_static_loads(scenario):
+    """`mesh_load_comparison`: the static option keeps `state_operating_point`'s constant loads (the record's 50 N m
+    engine torque on mesh 2, 109 N m on final drive 2), the transmitted one starts at the quasi-static start's
+    own loads; both runs balance their energy; over these 0.8 s the transmitted loads take more mesh-friction
+    energy (measured 1.37 x at tip-in, 1.16 x at tip-out: at high throttle the engaged path transmits more than
+    the static 50 N m) and leave the clunk and the impact torques within a few per cent."""
+    rows = bl.mesh_load_comparison(scenario, t_end=T_END)
+    _, loads = state_operating_point(bl.state_15dof())
+    k, g = engaged()
+    qs = bl.quasi_static_15dof(scenario)
+    assert rows[f"load of mesh{g} at the start"][1] == pytest.approx(loads[f"mesh{g}"]["T_load"], rel=1e-12)
+    assert rows[f"peak load of mesh{g}"][1] == pytest.approx(loads[f"mesh{g}"]["T_load"], rel=1e-12)
+    assert rows[f"load of final_drive{k} at the start"][1] == pytest.approx(loads[f"final_drive{k}"]["T_load"],
+                                                                             rel=1e-12)
+    assert rows[f"load of mesh{g} at the start"][0] == pytest.approx(qs["mesh_loads"][f"mesh{g}"], rel=1e-4)
+    t_mesh, s_mesh, _ = rows["mesh friction energy"]
+    assert t_mesh > 1.1 * s_mesh
+    for label in ("clunk: peak driveline torque rate", f"impact torque mesh{g}.backlash", f"impact torque sync{k}"):
+        a, b, _ = rows[label]
+        assert a == pytest.approx(b, rel=0.03), label
+    a, b, _ = rows["energy residual"]
+    assert abs(a) < 1e-3 and abs(b) < 1e-3
+
+
 # -- shuffle -------------------------------------------------------------------------------------------------------
 @pytest.fixture(scope="module")
 def free_vibration():
