@@ -1102,8 +1102,9 @@ def _mesh_load_section(res_t, res_s, shift, settings, eb_s) -> list:
     rows = mesh_load_comparison(res_t, res_s, shift, settings)
     lines = ["## Mesh loads: transmitted vs static", "",
              "The same scenario twice: with the mesh-friction loads following the torque each path's synchroniser "
-             "teeth transmit (`mesh_loads='transmitted'`, this report's run: the engaged gears' meshes and both "
-             "final drives, floored at the idle torque) and with the pre-shift state's constant loads "
+             "passes to its gear (`mesh_loads='transmitted'`, this report's run: the dog-teeth torque once meshed, "
+             "the cone or chamfer torque through a 0.5 ms lag while it synchronises or indexes; the engaged gears' "
+             "meshes and both final drives, floored at the idle torque) and with the pre-shift state's constant loads "
              "(`'static'`: the record's 50 N m engine torque on the old gear's mesh and its final drive through "
              "the whole run, every other mesh at its idle torque).", "",
              "| quantity | unit | transmitted | static | difference |", "|---|---|---:|---:|---:|"]
