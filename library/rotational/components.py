@@ -80,6 +80,37 @@ def _min(x, y):
     return (x + y - Abs(x - y)) / 2
 
 
+def backlash_contact_pieces(tau_c, tau_d, above: bool):
+    """(torque, extra condition) pieces of the MSL ElastoBacklash contact above (D > b/2, tau_c > 0) or below
+    (D < -b/2) the gap: tau = max(0, tau_c + min(tau_c, tau_d)) resp. min(0, tau_c + max(tau_c, tau_d)), i.e.
+    pushes only, and the damping never larger than the spring torque (continuous: no events)."""
+    if above:
+        return [(_max(0, tau_c + _min(tau_c, tau_d)), True)]
+    return [(_min(0, tau_c + _max(tau_c, tau_d)), True)]
+
+
+def elasto_backlash_law(D, tau_d, c, b, contact_pieces=backlash_contact_pieces):
+    """(tau_c, tau) of the MSL ElastoBacklash law at the angle D from the gap centre, the damping torque tau_d,
+    stiffness c and total backlash b: |b| <= B_MIN the plain spring-damper (tau_c = c*D, tau = c*D + tau_d);
+    D > b/2 and D < -b/2 (state events) the contact pieces `contact_pieces(tau_c, tau_d, above)` at
+    tau_c = c*(D -+ b/2); 0 inside the gap. Shared by ElastoBacklash and the Synchroniser's meshed dog teeth
+    (acausal.library.synchroniser). Source: MSL 4.0 Rotational.Components.ElastoBacklash."""
+    b_max = b / 2
+    plain = Abs(b) <= B_MIN
+    # The contact relations D > b_max and D < -b_max share the root D = 0 when b = 0, and two relations
+    # switching at one instant make the event iteration chatter. Their values do not matter then (the
+    # plain branch comes first), so their guards are multiplied by b (>= 0): identically 0 for b = 0, so
+    # they never cross; for b > 0 the same roots D = +-b_max as D > b_max and D < -b_max.
+    above, below = b * (D - b_max) > 0, b * (-D - b_max) > 0
+    tc_hi, tc_lo = c * (D - b_max), c * (D + b_max)
+    # one flat Piecewise (conditions joined with &), so that no branch is a Piecewise itself
+    pieces = [(c * D + tau_d, plain)]
+    for tc, is_above, cond in ((tc_hi, True, above), (tc_lo, False, below)):
+        pieces += [(val, cond if cc is True else cond & cc) for val, cc in contact_pieces(tc, tau_d, is_above)]
+    pieces.append((0, True))
+    return Piecewise((c * D, plain), (tc_hi, above), (tc_lo, below), (0, True)), Piecewise(*pieces)
+
+
 class ElastoBacklash(PartialCompliantWithRelativeStates):
     """Spring-damper with a total backlash b: pushes only, never pulls.
 
@@ -111,31 +142,17 @@ class ElastoBacklash(PartialCompliantWithRelativeStates):
     tau_d = Variable(unit="N*m", doc="Damping torque d*w_rel (before the contact law)")
     loss_power = Variable(unit="W", doc="Power dissipated (= (tau - tau_c)*w_rel >= 0)")
 
-    def _contact_pieces(self, tau_c, above: bool):
+    def _contact_pieces(self, tau_c, tau_d, above: bool):
         """(torque, extra condition) pieces in contact above (D > b_max) or below (D < -b_max) the gap."""
-        if above:
-            return [(_max(0, tau_c + _min(tau_c, self.tau_d)), True)]
-        return [(_min(0, tau_c + _max(tau_c, self.tau_d)), True)]
+        return backlash_contact_pieces(tau_c, tau_d, above)
 
     def equations(self):
-        b_max = self.b / 2
-        D = self.phi_rel - self.phi_rel0
-        plain = Abs(self.b) <= B_MIN
-        # The contact relations D > b_max and D < -b_max share the root D = 0 when b = 0, and two relations
-        # switching at one instant make the event iteration chatter. Their values do not matter then (the
-        # plain branch comes first), so their guards are multiplied by b (>= 0): identically 0 for b = 0, so
-        # they never cross; for b > 0 the same roots D = +-b_max as D > b_max and D < -b_max.
-        above, below = self.b * (D - b_max) > 0, self.b * (-D - b_max) > 0
-        tc_hi, tc_lo = self.c * (D - b_max), self.c * (D + b_max)
-        # one flat Piecewise (conditions joined with &), so that no branch is a Piecewise itself
-        pieces = [(self.c * D + self.tau_d, plain)]
-        for tc, is_above, cond in ((tc_hi, True, above), (tc_lo, False, below)):
-            pieces += [(val, cond if c is True else cond & c) for val, c in self._contact_pieces(tc, is_above)]
-        pieces.append((0, True))
+        tau_c, tau = elasto_backlash_law(self.phi_rel - self.phi_rel0, self.tau_d, self.c, self.b,
+                                         self._contact_pieces)
         return [*super().equations(),
                 Eq(self.tau_d, self.d * self.w_rel),
-                Eq(self.tau_c, Piecewise((self.c * D, plain), (tc_hi, above), (tc_lo, below), (0, True))),
-                Eq(self.tau, Piecewise(*pieces)),
+                Eq(self.tau_c, tau_c),
+                Eq(self.tau, tau),
                 Eq(self.loss_power, (self.tau - self.tau_c) * self.w_rel)]
 
 
@@ -147,11 +164,12 @@ class ElastoBacklash2(ElastoBacklash):
     Rotational.Components.ElastoBacklash2 (README section 2).
     """
 
-    def _contact_pieces(self, tau_c, above: bool):
-        total = tau_c + self.tau_d
+    def _contact_pieces(self, tau_c, tau_d, above: bool):
+        total = tau_c + tau_d
         if above:
             return [(0, total <= 0), (total, True)]
         return [(0, total >= 0), (total, True)]
 
 
-__all__ = ['Inertia', 'Spring', 'Damper', 'SpringDamper', 'Fixed', 'B_MIN', 'ElastoBacklash', 'ElastoBacklash2']
+__all__ = ['Inertia', 'Spring', 'Damper', 'SpringDamper', 'Fixed', 'B_MIN', 'ElastoBacklash', 'ElastoBacklash2',
+           'backlash_contact_pieces', 'elasto_backlash_law']
