@@ -37,9 +37,15 @@ whatever the sleeve presses on, slip direction sigma = sign(w_rel) when the cone
                        it ends when the gear has turned out of the tooth's way, by (1 - dog_offset) * w_dog
                        at r_dog (a condition on the rotation, so the contact's compliance cannot let the
                        sleeve through without turning the gear)
-    meshing / engaged  teeth in mesh: tau_teeth = c_teeth * dz(phi_rel - phi_rel at meshing) + d_teeth * w_rel,
-                       dz = dead zone of the backlash +-b_teeth/2 (0: none; the damping acts throughout);
-    / disengaging      engaged = sleeve on its end stop (der(v) = 0); disengaging = sliding back, teeth in mesh
+    meshing / engaged  teeth in mesh, at D = phi_rel - phi_lock from the gap centre (phi_lock = phi_rel at
+    / disengaging      meshing): b_teeth = 0 a spring-damper, tau_teeth = c_teeth * D + d_teeth * w_rel;
+                       b_teeth > 0 the MSL ElastoBacklash law (`acausal.library.rotational.elasto_backlash_law`,
+                       MSL 4.0 Rotational.Components.ElastoBacklash): zero torque in the gap |D| <= b_teeth/2,
+                       in contact tau_c = c_teeth * (D -+ b_teeth/2), tau_teeth = max(0, tau_c + min(tau_c,
+                       d_teeth w_rel)) (D > b/2; mirrored below): pushes only, the damping never larger than
+                       the spring torque; the contacts D = +-b_teeth/2 are state events (relation crossings,
+                       not phases: res.events does not list them); engaged = sleeve on its end stop
+                       (der(v) = 0); disengaging = sliding back, teeth in mesh
 
 The relative tooth position at the dog-chamfer contact is the parameter pair `dog_offset` (0: tip on tip, 1:
 tooth enters the gap without touching) and `dog_side` (+1/-1: which chamfer face), so the alignment study
@@ -59,7 +65,10 @@ stop, and the kinetic energy lost there is added to the discrete `E_impact`, so 
 actuator work + hub/gear work = change of kinetic and potential energy + integral of loss_power + E_impact
 (E_impact books the synchroniser's own sleeve mass: a mass rigidly attached outside, such as a fork, stops at
 the same impacts and its kinetic energy is not booked; put it into m_sleeve instead).
-Not modelled: the oil film (hydrodynamic) stage of the cone, dog backlash, and a reverse path out of the
+The meshed teeth store c_teeth/2 * teeth_deflection**2, teeth_deflection = (|D| - b_teeth/2) sign(D) beyond
+the gap (D itself for b_teeth = 0); their loss_power is (tau_teeth - c_teeth * teeth_deflection) * w_rel: the
+damping power plus the elastic energy the no-pulling law releases when a contact opens (as ElastoBacklash).
+Not modelled: the oil film (hydrodynamic) stage of the cone and a reverse path out of the
 unblocking/second_free_fly/indexing phases (pulling back there keeps the phase).
 
 Every default value is a PLACEHOLDER (not the thesis' Tables 4.1-4.4, which are MISSING), sourced in its
@@ -81,6 +90,7 @@ from acausal import (Abs, Component, Discrete, Eq, Option, Parameter, Rotational
 from acausal.errors import ParameterError
 from acausal.lang.functions import check_table, interp_table
 from acausal.lang.modes import Mode, Transition
+from acausal.library.rotational.components import elasto_backlash_law
 
 #: The engagement phases, in the order of a normal engagement, then the failure and reverse paths
 PHASES = ("first_free_fly", "synchronising", "unblocking", "second_free_fly", "indexing", "meshing", "engaged",
@@ -196,8 +206,9 @@ class Synchroniser(Component):
     d_teeth = Parameter(unit="N*m*s/rad", default=50.0, min=0.0,
                         doc="Torsional damping of the meshed dog teeth (PLACEHOLDER 50, INFERRED)")
     b_teeth = Parameter(unit="rad", default=0.0, min=0.0,
-                        doc="Total circumferential backlash of the meshed dog teeth (PLACEHOLDER 0: no backlash; "
-                            "Modelica_TDL uses a 7 deg rotational range, FOUND, 4.3)")
+                        doc="Total circumferential backlash of the meshed dog teeth, an elasto-backlash "
+                            "(PLACEHOLDER 0: no backlash, a spring-damper; Modelica_TDL uses a 7 deg rotational "
+                            "range, FOUND, 4.3)")
 
     # -- sleeve and detent ------------------------------------------------------------------------------
     m_sleeve = Parameter(unit="kg", default=0.05, min=0.0, min_exclusive=True,
@@ -239,7 +250,8 @@ class Synchroniser(Component):
     tau_index = Variable(unit="N*m", doc="Index torque of the chamfer in contact (ring or dog teeth)")
     tau_teeth = Variable(unit="N*m", doc="Torque carried by the meshed dog teeth (gear to hub)")
     delta_dog = Variable(unit="m", doc="Penetration of the dog-chamfer contact (indexing)")
-    teeth_deflection = Variable(unit="rad", doc="Deflection of the meshed teeth beyond the backlash")
+    teeth_deflection = Variable(unit="rad", doc="Deflection of the meshed teeth beyond the backlash, "
+                                                "(|D| - b_teeth/2) sign(D) in contact, 0 in the gap")
     loss_power = Variable(unit="W", doc="Power dissipated (cone slip, chamfer friction, dampers)")
     sigma = Discrete(unit="1", doc="Slip direction sign(w_rel) when the cone was loaded", start=1.0)
     phi_contact = Discrete(unit="rad", doc="phi_rel at the dog-chamfer contact", start=0.0)
@@ -311,10 +323,21 @@ class Synchroniser(Component):
     def _dog_lever(self):
         return self.r_dog * chamfer_factor(self.mu_dog, self.beta_dog)
 
+    def teeth_angle(self):
+        """D [rad]: the meshed teeth's angle from the centre of their backlash gap, phi_rel - phi_lock (a
+        subclass started in mesh adds its start offset)."""
+        return self.phi_rel - self.phi_lock
+
     def _teeth_deflection(self):
-        """phi_rel - phi_lock beyond the backlash +-b_teeth/2 (a dead zone written with Abs: no events)."""
-        x, h = self.phi_rel - self.phi_lock, self.b_teeth / 2
+        """D beyond the backlash +-b_teeth/2, the deflection tau_c / c_teeth of the contact (a dead zone written
+        with Abs: no events)."""
+        x, h = self.teeth_angle(), self.b_teeth / 2
         return x - _clip(x, -h, h)
+
+    def _teeth_torque(self):
+        """tau_teeth of the meshed phases: the MSL ElastoBacklash law at D (the plain spring-damper
+        c_teeth * D + d_teeth * w_rel for b_teeth = 0)."""
+        return elasto_backlash_law(self.teeth_angle(), self.d_teeth * self.w_rel, self.c_teeth, self.b_teeth)[1]
 
     def _chamfer_loss(self, mu, beta):
         """Friction power per (F_ax * v) on a chamfer slid down at the chamfer kinematics."""
@@ -343,7 +366,7 @@ class Synchroniser(Component):
         F_ax, a, v = self.F_ax, self.a, self.v
         damp = self.d_sleeve * v ** 2
         ring_speed_clash = -sig * tb * v / self.r_chamfer          # ring turned back by the sleeve
-        teeth = self.c_teeth * self.teeth_deflection + self.d_teeth * self.w_rel
+        teeth = self._teeth_torque()
         if mode in _FREE:
             axial = [Eq(F_ax, 0), Eq(self.sp, a)]
         elif mode in _BLOCKED:
@@ -392,8 +415,8 @@ class Synchroniser(Component):
             ddot = v + self._side() * self.r_dog * self.w_rel / tbd
             loss = (F_ax * v + self._side() * self.tau_index * self.w_rel
                     - self.c_dog * _pos(self.delta_dog) * ddot)
-        elif mode in _MESHED:
-            loss = self.d_teeth * self.w_rel ** 2
+        elif mode in _MESHED:            # damping + the energy released by the no-pulling law (ElastoBacklash)
+            loss = (self.tau_teeth - self.c_teeth * self.teeth_deflection) * self.w_rel
         else:
             loss = 0
         return [*axial, law, *ring, cone, index, tooth, Eq(self.loss_power, loss + damp)]

@@ -170,20 +170,31 @@ def test_no_slip_no_blocking(d6_rig):
     assert res["sync.sigma"][-1] == 0.0
 
 
-def test_dog_backlash_lets_the_gear_drift_until_the_teeth_touch():
-    # engaged with a 0.02 rad backlash: the drag turns the gear back through the lash, then the teeth carry
-    # the drag: phi_rel - phi_lock = -b/2 - T_d/c_teeth, tau_teeth = -T_d
-    cm = rig(500.0, **dict(D6, b_teeth=0.02, d_teeth=2.0))
+def test_dog_backlash_lets_the_gear_fly_through_the_gap_until_the_teeth_touch():
+    # engaged with a 0.02 rad backlash (an elasto-backlash, MSL ElastoBacklash law): the teeth mesh at the gap
+    # centre with the slip the dog chamfer left (about -9 rad/s), the gear flies through the gap, bounces on
+    # the flanks (d_teeth = 200: about critical damping of the contact, so the bounces die out) and comes to
+    # rest on the coast flank carrying the drag: phi_rel - phi_lock = -b/2 - T_d/c_teeth, tau_teeth = -T_d
+    cm = rig(500.0, **dict(D6, b_teeth=0.02, d_teeth=200.0))
     res = ac.simulate(cm, 0.45, x0={"gear.w": 350.0}, **TIGHT)
     assert res.modes["sync"][-1] == "engaged"
-    rel = res["sync.phi_rel"][-1] - res["sync.phi_lock"][-1]
-    assert rel == pytest.approx(-0.01 - 1.0 / 1e6, abs=1e-7)
+    rel = res["sync.phi_rel"] - res["sync.phi_lock"]
+    assert rel[-1] == pytest.approx(-0.01 - 1.0 / 1e6, abs=1e-7)
     assert res["sync.tau_teeth"][-1] == pytest.approx(-1.0, rel=1e-4)
-    # inside the lash the teeth carry only the damping torque
-    eng = in_phase(res, "engaged")
-    free = eng & (np.abs(res["sync.phi_rel"] - res["sync.phi_lock"]) < 0.009)
-    assert free.sum() > 5
-    assert np.allclose(res["sync.tau_teeth"][free], 2.0 * res["sync.w_rel"][free], rtol=1e-9, atol=1e-12)
+    meshed = np.isin(np.asarray(res.modes["sync"]), ["meshing", "engaged"])
+    # inside the gap the teeth carry nothing (no damping torque either) and the gear (with its ring) flies
+    # against the drag alone: a_rel = -T_d / (J + J_ring) (the hub turns at constant speed)
+    free = meshed & (np.abs(rel) < 0.0099)
+    assert free.sum() > 20
+    assert np.all(res["sync.tau_teeth"][free] == 0.0)
+    assert np.allclose(res["sync.a_rel"][free], -1.0 / (0.01 + 5e-4), rtol=1e-9)
+    # the teeth touch at located events: each instant held twice, at |D| = b/2
+    twice = np.flatnonzero((np.diff(res.t) == 0) & meshed[1:] & meshed[:-1])
+    edge = twice[np.abs(np.abs(rel[twice]) - 0.01) < 1e-9]
+    assert len(edge) >= 2
+    # and a contact never pulls: in contact above the gap tau >= 0, below tau <= 0
+    assert np.all(res["sync.tau_teeth"][meshed & (rel > 0.01)] >= 0)
+    assert np.all(res["sync.tau_teeth"][meshed & (rel < -0.01)] <= 0)
 
 
 def test_a_design_that_does_not_block_clashes():
