@@ -60,10 +60,10 @@ with its default drag (the same record's nonlinear elements, every mesh at its i
 Modelling notes: the Synchroniser takes its blocker ring's inertia relative to the hub (library assumption);
 engaged, the ring turns with the gear and the term J_ring (a_gear - a_hub) adds a relative inertia between gear
 and synchroniser hub that the free-vibration model does not have: it lowers the highest (gear-on-sync) modes
-(measured in the tests and the report). Not modelled: engine harmonics (option `harmonics`), dog-tooth backlash
-(mesh backlash: option `backlash`; the tips with backlash: chapter 11, `dct_backlash`); the cone torque while a
-synchroniser synchronises does not load the mesh friction (only the meshed teeth's torque does: the cone phase
-lasts 10-15 ms).
+(measured in the tests and the report). Not modelled: engine harmonics (option `harmonics`; mesh and dog-tooth
+backlash: the options `backlash` and `dog_backlash` below; the tips with backlash: chapter 11, `dct_backlash`);
+the cone torque while a synchroniser synchronises does not load the mesh friction (only the meshed teeth's
+torque does: the cone phase lasts 10-15 ms).
 
 PLACEHOLDER DATA: the transmission record, the synchroniser geometry (acausal.models.params.synchroniser), the
 controller settings (ShiftSettings) and this model's record (acausal.models.params.shift_15dof): FOUND public
@@ -72,12 +72,19 @@ Mesh backlash (chapter 11, `model(backlash=scale)`): the meshes of the shift's t
 contacts (the backlash record `acausal.models.params.backlash`: mesh stiffness, damping, the nominal backlash times
 `scale`; add_plant's backlash option with "dog": None, the synchronisers stay), started in contact on the flank of
 their quasi-static torque (`mesh_torques`: with backlash the on-coming path's drag is walked through its path, as
-its flank depends on it); the contact changes are state events of the contacts (`contact_summary`). Dog-tooth
-backlash is not in this model: the Synchroniser's b_teeth is the dead zone of the meshing phase, not an
-elasto-backlash of the engaged teeth. The mesh loads ('transmitted') are unchanged by the backlash: they are
-loaded by the synchroniser teeth torque, which the contacts pass on.
+its flank depends on it); the contact changes are state events of the contacts (`contact_summary`).
+Dog-tooth backlash (chapter 11, `model(dog_backlash=scale)`, independent of `backlash`): both synchronisers'
+meshed teeth get the record's dog-tooth backlash `rec.b_dog` times `scale` as their b_teeth, the Synchroniser's
+elasto-backlash teeth law (the MSL ElastoBacklash law: zero torque in the gap, pushes only, contacts at state
+events); an engaged synchroniser starts in contact on the flank of its quasi-static teeth torque (`dog_flanks`,
+`EngagedSynchroniser.phi_teeth0`), a pre-selecting one meshes at the gap centre and takes up the backlash when
+it is loaded; b_teeth is a run-time parameter (`backlash_params(..., dog=...)`), 0 the spring-damper teeth
+(the model without dog backlash). Contact changes: `dog_contact_state`, `dog_contact_events`, `contact_summary`.
+The mesh loads ('transmitted') are unchanged by the backlash: they are loaded by the synchroniser teeth torque,
+which the contacts pass on.
 Run a scenario and its report: `python -m acausal.models.dct_shift_15dof --scenario combined --shift 3-4 --out out`
-(`--backlash 1` adds the run with the nominal mesh backlash against the one without).
+(`--backlash 1` adds the run with the nominal mesh backlash against the one without, `--dog-backlash 1` the
+nominal dog-tooth backlash in that run).
 """
 
 from __future__ import annotations
@@ -135,9 +142,21 @@ class TransmittingSynchroniser(Synchroniser):
 class EngagedSynchroniser(TransmittingSynchroniser):
     """A `Synchroniser` that starts in phase `engaged` (sleeve on its end stop, dog teeth in mesh): the gear
     already engaged before the scenario. Start it with sleeve travel s = s_end, v = 0 and the teeth deflection
-    phi_rel = transmitted torque / c_teeth (phi_lock starts at 0)."""
+    phi_rel = transmitted torque / c_teeth (phi_lock starts at 0).
+
+    With dog-tooth backlash (b_teeth > 0) the teeth start in contact on the flank f (+1 drive: the gear leads,
+    tau_teeth > 0; -1 coast) of that torque: the gap centre sits at phi_teeth0 = -f b_teeth / 2 from phi_lock,
+    so that the teeth angle D = phi_rel - phi_lock - phi_teeth0 is f b_teeth / 2 + phi_rel and the same start
+    phi_rel = torque / c_teeth is the deflection beyond the gap whatever b_teeth (as the backlash meshes'
+    phi_rel0, `mesh_contacts`)."""
 
     phase = Mode(*PHASES, start="engaged", doc="Engagement phase of the synchroniser (starts engaged)")
+    phi_teeth0 = Parameter(unit="rad", default=0.0,
+                           doc="Centre of the dog teeth's backlash gap from phi_lock: -flank * b_teeth / 2 for a "
+                               "start in contact on that flank (0: at the gap centre)")
+
+    def teeth_angle(self):
+        return self.phi_rel - self.phi_lock - self.phi_teeth0
 
 
 class RoadLoad(Component):
@@ -273,8 +292,8 @@ def model(*, scenario: str = "combined", shift: str = "3-4", sync_actuation: str
           s15: Shift15Settings = SHIFT15, throttle: float = 0.5, harmonics: bool = False,
           tr: Transmission = TRANSMISSION, geometry: SynchroniserGeometry = GEOMETRY,
           engagement: EngagementParams = ENGAGEMENT, drag: bool | str = True, T_oil: float | None = None,
-          mesh_loads: str | None = None, backlash: float | None = None, rec: BacklashRecord = BACKLASH,
-          name: str | None = None) -> ac.Model:
+          mesh_loads: str | None = None, backlash: float | None = None, dog_backlash: float | None = None,
+          rec: BacklashRecord = BACKLASH, name: str | None = None) -> ac.Model:
     """The 15-DOF powertrain through a scenario (see the module docstring).
 
     Parameters
@@ -316,13 +335,24 @@ def model(*, scenario: str = "combined", shift: str = "3-4", sync_actuation: str
         None: the synchronisers stay) with the record's mesh stiffness and damping at the gear's angle and
         phi_rel0 = flank b / 2 on the flank of the quasi-static start (`mesh_flanks`); each gear gets its own DOF.
         None (default): the rigid meshes, the model without backlash unchanged.
+    dog_backlash : float, optional
+        Dog-tooth backlash (chapter 11): the scale of the record's nominal dog-tooth backlash (`rec.b_dog`)
+        on both synchronisers' meshed teeth, `b_teeth = dog_backlash * rec.b_dog` (the Synchroniser's
+        elasto-backlash teeth law, MSL ElastoBacklash; the teeth stiffness and damping stay the record's
+        engaged synchroniser, `sync_geometry`). An engaged synchroniser starts in contact on the flank of its
+        quasi-static teeth torque (`dog_flanks`, `EngagedSynchroniser.phi_teeth0`); a pre-selecting one meshes
+        at the gap centre. b_teeth is a run-time parameter: the model has the same structure whatever the
+        scale (None, the default, and 0 give b_teeth = 0, the spring-damper teeth); `backlash_params(...,
+        dog=...)` changes it on a compiled model. Independent of `backlash` (the meshes).
     rec : BacklashRecord
-        Backlash record (PLACEHOLDER, acausal.models.params.backlash) of the mesh stiffness, damping, backlash.
+        Backlash record (PLACEHOLDER, acausal.models.params.backlash) of the mesh stiffness, damping, backlash
+        and the dog-tooth backlash.
     """
     a, b = _check(scenario, shift, sync_actuation, throttle)
     _check_drag(drag, T_oil)
     mesh_loads = _check_mesh_loads(mesh_loads, drag)
     _check_backlash(backlash)
+    _check_backlash(dog_backlash, "dog_backlash")
     if controller not in ("torque", "open_loop"):
         raise ModelError(f"dct_shift_15dof: controller {controller!r} is not 'torque' or 'open_loop'",
                          hint="the chapter 9 controllers of dct_shift_control")
@@ -336,12 +366,17 @@ def model(*, scenario: str = "combined", shift: str = "3-4", sync_actuation: str
     target = {k_off: a, k_on: b}
     preselect = scenario in ("preselect", "combined")
     syncs = {}
+    teeth = {}
+    if dog_backlash is not None:
+        teeth = dog_teeth(dog_backlash, scenario, shift, rec, tr, throttle=throttle, s15=s15, geometry=geometry,
+                          drag=drag, T_oil=T_oil, mesh_loads=mesh_loads)
 
     def couple(m, k, gears, sync_hub):
-        kw = geo.kwargs()
+        kw = {**geo.kwargs(), **teeth.get(k, {})}
         if k == k_on and preselect:
             if sync_actuation != "hydraulic":
                 kw["m_sleeve"] = geo.m_sleeve + engagement.m_fork
+            kw.pop("phi_teeth0", None)
             sync = m.add(TransmittingSynchroniser(f"sync{k}", **kw))
         else:
             sync = m.add(EngagedSynchroniser(f"sync{k}", **kw))
@@ -415,7 +450,7 @@ def initial_state(scenario: str = "combined", shift: str = "3-4", tr: Transmissi
                   throttle: float = 0.5, s15: Shift15Settings = SHIFT15, geometry: SynchroniserGeometry = GEOMETRY,
                   engagement: EngagementParams = ENGAGEMENT, drag: bool | str = True,
                   T_oil: float | None = None, mesh_loads: str | None = None, backlash: float | None = None,
-                  rec: BacklashRecord = BACKLASH) -> dict:
+                  dog_backlash: float | None = None, rec: BacklashRecord = BACKLASH) -> dict:
     """x0 for simulate(): the powertrain accelerating quasi-statically in the old gear a (clutch a stuck):
     every body at its speed, every spring and engaged synchroniser deflected by the torque it carries at the
     common acceleration (walked from the engine to the road); the on-coming path engaged in gear b ("shift")
@@ -431,10 +466,16 @@ def initial_state(scenario: str = "combined", shift: str = "3-4", tr: Transmissi
 
     With `backlash` (a model with mesh backlash, `model(backlash=...)`): the two backlash meshes start in
     contact on the flank of their quasi-static torque (`mesh_torques`), deflected by it, phi_rel = -T / c
-    (with phi_rel0 = flank b / 2 the same deflection whatever b), without relative speed."""
+    (with phi_rel0 = flank b / 2 the same deflection whatever b), without relative speed.
+
+    With `dog_backlash` (`model(dog_backlash=...)`): the engaged synchronisers' teeth start deflected by their
+    torque beyond the gap on its flank (phi_rel = T / c_teeth as without backlash: `EngagedSynchroniser.
+    phi_teeth0` puts the gap beside it). With either backlash the on-coming path's drag is walked through its
+    path (`_initial_state`'s route: the flanks depend on it)."""
     _check_backlash(backlash)
+    _check_backlash(dog_backlash, "dog_backlash")
     x0, _, T_mesh = _start(scenario, shift, tr, throttle, s15, geometry, drag, T_oil, mesh_loads,
-                           route=backlash is not None)
+                           route=backlash is not None or dog_backlash is not None)
     if backlash is not None:
         for g, T in T_mesh.items():
             x0[f"mesh{g}.backlash.phi_rel"] = -T / rec.c_mesh(g, tr)
@@ -479,6 +520,35 @@ def mesh_flanks(scenario: str = "shift", shift: str = "3-4", tr: Transmission = 
     return {g: 1 if T >= 0 else -1 for g, T in mesh_torques(scenario, shift, tr, **kw).items()}
 
 
+def teeth_torques(scenario: str = "shift", shift: str = "3-4", tr: Transmission = TRANSMISSION, *,
+                  throttle: float = 0.5, s15: Shift15Settings = SHIFT15, geometry: SynchroniserGeometry = GEOMETRY,
+                  drag: bool | str = True, T_oil: float | None = None, mesh_loads: str | None = None) -> dict:
+    """Synchroniser k -> its dog teeth's torque tau_teeth [N m] (gear to hub, drive positive) at the quasi-static
+    start of `initial_state` with backlash (the on-coming path's drag walked through its path): the driving
+    path's the engine torque at the gear less the inertia torques; an engaged on-coming path's ("shift") the
+    torque that accelerates its input side against its drag, positive when its open clutch's drag pushes it
+    forward harder than its inertia needs; a free one ("preselect", "combined"): 0 (not in mesh)."""
+    return _start(scenario, shift, tr, throttle, s15, geometry, drag, T_oil, mesh_loads, route=True)[1]
+
+
+def dog_flanks(scenario: str = "shift", shift: str = "3-4", tr: Transmission = TRANSMISSION, **kw) -> dict:
+    """Synchroniser k -> +1 (drive flank: the gear leads) or -1 (coast flank) of its engaged dog teeth at the
+    start (`teeth_torques`); only the synchronisers that start engaged."""
+    a, b = dsc._shift_pair(shift)
+    engaged = {dsc._clutch_of(a)} | ({dsc._clutch_of(b)} if scenario == "shift" else set())
+    return {k: 1 if T >= 0 else -1 for k, T in teeth_torques(scenario, shift, tr, **kw).items() if k in engaged}
+
+
+def dog_teeth(scale: float, scenario: str = "shift", shift: str = "3-4", rec: BacklashRecord = BACKLASH,
+              tr: Transmission = TRANSMISSION, **kw) -> dict:
+    """Synchroniser k -> its teeth parameters in `model(dog_backlash=scale)`: b_teeth = scale * rec.b_dog and,
+    for an engaged one, phi_teeth0 = -flank * b_teeth / 2 (`dog_flanks`; `kw`: the start's options)."""
+    _check_backlash(scale, "dog_backlash")
+    b = scale * rec.b_dog
+    flanks = dog_flanks(scenario, shift, tr, **kw)
+    return {k: {"b_teeth": b, **({"phi_teeth0": -flanks[k] * b / 2} if k in flanks else {})} for k in (1, 2)}
+
+
 def mesh_contacts(backlash: float, shift: str, flanks: dict, rec: BacklashRecord = BACKLASH,
                   tr: Transmission = TRANSMISSION) -> dict:
     """The `add_plant(backlash=...)` option of `model(backlash=...)`: on each path the shift's gear, "dog": None
@@ -493,15 +563,23 @@ def mesh_contacts(backlash: float, shift: str, flanks: dict, rec: BacklashRecord
     return out
 
 
-def backlash_params(scale: float, scenario: str = "shift", shift: str = "3-4", rec: BacklashRecord = BACKLASH,
-                    tr: Transmission = TRANSMISSION, **kw) -> dict:
+def backlash_params(scale: float | None, scenario: str = "shift", shift: str = "3-4",
+                    rec: BacklashRecord = BACKLASH, tr: Transmission = TRANSMISSION, *, dog: float | None = None,
+                    **kw) -> dict:
     """Runtime parameters that set the mesh backlash of a compiled `model(backlash=...)` to `scale` x the
-    record's (b and phi_rel0 of both backlash meshes; the initial state stays valid: it does not depend on b)."""
-    _check_backlash(scale)
-    flanks = mesh_flanks(scenario, shift, tr, **kw)
+    record's (b and phi_rel0 of both backlash meshes; None: leave the meshes) and, with `dog`, the dog-tooth
+    backlash of both synchronisers to `dog` x the record's (`dog_teeth`: b_teeth, and phi_teeth0 of the engaged
+    ones; any model of the scenario, the structure does not depend on it). The initial state stays valid: it
+    does not depend on either backlash (with the same start route: a model with some backlash)."""
     out = {}
-    for c in mesh_contacts(scale, shift, flanks, rec, tr).values():
-        out.update({f"mesh{c['gear']}.{n}": c["mesh"][n] for n in ("b", "phi_rel0")})
+    if scale is not None:
+        _check_backlash(scale)
+        flanks = mesh_flanks(scenario, shift, tr, **kw)
+        for c in mesh_contacts(scale, shift, flanks, rec, tr).values():
+            out.update({f"mesh{c['gear']}.{n}": c["mesh"][n] for n in ("b", "phi_rel0")})
+    if dog is not None:
+        for k, p in dog_teeth(dog, scenario, shift, rec, tr, **kw).items():
+            out.update({f"sync{k}.{n}": v for n, v in p.items()})
     return out
 
 
@@ -511,14 +589,16 @@ def backlash_meshes(shift: str = "3-4") -> tuple:
     return (f"mesh{a}.backlash", f"mesh{b}.backlash")
 
 
-def _check_backlash(backlash):
+def _check_backlash(backlash, option: str = "backlash"):
     if backlash is None:
         return
     if isinstance(backlash, bool) or not isinstance(backlash, (int, float)) or not (0.0 <= backlash <= 10.0) \
             or not math.isfinite(backlash):
-        raise ParameterError(f"dct_shift_15dof: backlash = {backlash!r} is not a scale in 0..10",
-                             hint="the scale of the backlash record's nominal mesh backlash (1 = nominal, 0 = the "
-                                  "mesh contact springs without gap); None: the rigid meshes (no backlash)")
+        what = ("the scale of the backlash record's nominal mesh backlash (1 = nominal, 0 = the mesh contact "
+                "springs without gap); None: the rigid meshes (no backlash)") if option == "backlash" else \
+               ("the scale of the backlash record's nominal dog-tooth backlash b_dog (1 = nominal, 0 = the "
+                "spring-damper teeth); None: no dog-tooth backlash")
+        raise ParameterError(f"dct_shift_15dof: {option} = {backlash!r} is not a scale in 0..10", hint=what)
 
 
 def _initial_state(scenario, shift, tr, throttle, s15, geometry, drag, T_oil, loads, route=False):
@@ -721,16 +801,17 @@ def simulate(scenario: str = "combined", shift: str = "3-4", *, sync_actuation: 
              controller: str = "torque", settings: dsc.ShiftSettings = dsc.ShiftSettings(),
              s15: Shift15Settings = SHIFT15, throttle: float = 0.5, tr: Transmission = TRANSMISSION,
              t_end: float | None = None, drag: bool | str = True, T_oil: float | None = None,
-             mesh_loads: str | None = None, backlash: float | None = None, rec: BacklashRecord = BACKLASH, **kw):
+             mesh_loads: str | None = None, backlash: float | None = None, dog_backlash: float | None = None,
+             rec: BacklashRecord = BACKLASH, **kw):
     """Compile and simulate one scenario from its quasi-static start; returns the result (its `stats` carry
     `wall_time` and `real_time_factor` = simulated time / wall time of the integration). `drag`, `mesh_loads`:
     see `model`; `T_oil` [K]: the oil temperature of the drag elements, a run-time parameter (default: the
-    record's); `backlash`, `rec`: the mesh backlash of `model` (None: none)."""
+    record's); `backlash`, `dog_backlash`, `rec`: the mesh and dog-tooth backlash of `model` (None: none)."""
     _check_drag(drag, T_oil)
     mesh_loads = _check_mesh_loads(mesh_loads, drag)
     m = model(scenario=scenario, shift=shift, sync_actuation=sync_actuation, controller=controller,
               settings=settings, s15=s15, throttle=throttle, tr=tr, drag=drag, mesh_loads=mesh_loads,
-              backlash=backlash, rec=rec)
+              backlash=backlash, dog_backlash=dog_backlash, rec=rec)
     cm = ac.compile_model(m)
     opts = run_options()
     opts.update(kw)
@@ -738,13 +819,13 @@ def simulate(scenario: str = "combined", shift: str = "3-4", *, sync_actuation: 
         opts["params"] = {**drag_params(shift, T_oil), **opts.get("params", {})}
     t_end = t_end_of(scenario, settings, s15) if t_end is None else t_end
     x0 = initial_state(scenario, shift, tr, throttle=throttle, s15=s15, drag=drag, T_oil=T_oil,
-                       mesh_loads=mesh_loads, backlash=backlash, rec=rec)
+                       mesh_loads=mesh_loads, backlash=backlash, dog_backlash=dog_backlash, rec=rec)
     res = ac.simulate(cm, t_end, x0=x0, **opts)
     res.stats["real_time_factor"] = t_end / res.stats["wall_time"]
     res.model = m
     res.scenario = dict(scenario=scenario, shift=shift, sync_actuation=sync_actuation, controller=controller,
                         settings=settings, s15=s15, throttle=throttle, drag=drag, T_oil=T_oil,
-                        mesh_loads=mesh_loads, backlash=backlash)
+                        mesh_loads=mesh_loads, backlash=backlash, dog_backlash=dog_backlash)
     return res
 
 
@@ -1086,15 +1167,26 @@ def _mesh_load_section(res_t, res_s, shift, settings, eb_s) -> list:
 
 
 def contact_summary(res, shift: str = "3-4", settings: dsc.ShiftSettings = dsc.ShiftSettings()) -> dict:
-    """Mesh contacts of a run of `model(backlash=...)` from the controller's first action (t_shift - t_prep)
-    on: element -> dict(losses, regains: counts of the located contact changes (`dct_backlash.contact_events`),
-    first_loss [s], landing [s] and flank (+1 drive / -1 coast) of the first landing on the other flank
-    (`dct_backlash.landing`), impact [N m]: the peak |contact torque| over 20 ms from that landing
-    (`dct_backlash.impact_torque`; None without a flank change), final_flank)."""
+    """Backlash contacts of a run of `model(backlash=..., dog_backlash=...)` from the controller's first action
+    (t_shift - t_prep) on: element -> dict(losses, regains: counts of the located contact changes
+    (`dct_backlash.contact_events`), first_loss [s], landing [s] and flank (+1 drive / -1 coast) of the first
+    landing on the other flank (`dct_backlash.landing`), impact [N m]: the peak |contact torque| over 20 ms
+    from that landing (`dct_backlash.impact_torque`; None without a flank change), final_flank). Elements: the
+    backlash meshes 'mesh<g>.backlash' of a run with mesh backlash and the synchronisers 'sync1', 'sync2' of a
+    run with dog-tooth backlash (b_teeth > 0; `dog_contact_events`, their teeth torque)."""
     from acausal.models import dct_backlash as bl
     t0 = settings.t_shift - settings.t_prep
     out = {}
+    for k in (1, 2):
+        if res.params.get(f"sync{k}.b_teeth", 0.0) > 0:
+            ev = dog_contact_events(res, k, t0)
+            out[f"sync{k}"] = dict(losses=len(ev["losses"]), regains=len(ev["regains"]),
+                                   first_loss=ev["losses"][0] if ev["losses"] else None, landing=ev["landing"],
+                                   flank=ev["landing_flank"], impact=ev["impact"],
+                                   final_flank=int(dog_contact_state(res, k)[-1]))
     for e in backlash_meshes(shift):
+        if f"{e.split('.')[0]}.b" not in res.params:
+            continue
         ev = bl.contact_events(res, e, t0)
         t_land = bl.landing(res, e, t0)
         st = bl.contact_state(res, e)
@@ -1105,6 +1197,57 @@ def contact_summary(res, shift: str = "3-4", settings: dsc.ShiftSettings = dsc.S
     return out
 
 
+def dog_contact_state(res, k: int) -> np.ndarray:
+    """Contact of synchroniser k's dog teeth over res.t: +1 on the drive flank (D > b_teeth/2: the gear leads,
+    tau_teeth > 0), -1 on the coast flank (D < -b_teeth/2), 0 in the gap or out of mesh (phases other than
+    meshing, engaged, disengaging); D = phi_rel - phi_lock - phi_teeth0 (`EngagedSynchroniser`), b_teeth and
+    phi_teeth0 from the run's parameters. With b_teeth = 0: the sign of D (+1 at 0) while in mesh.
+
+    A contact change is a state event of the teeth's relations D > b/2, D < -b/2 (not a phase: not in
+    res.events); the result holds its instant twice, both samples at |D| = b/2: the first takes the state
+    before, the second the state after (as `dct_backlash.contact_state` for the elasto-backlash elements)."""
+    b = res.params[f"sync{k}.b_teeth"]
+    D = res[f"sync{k}.phi_rel"] - res[f"sync{k}.phi_lock"] - res.params.get(f"sync{k}.phi_teeth0", 0.0)
+    meshed = np.isin(np.asarray(res.modes[f"sync{k}"]), ("meshing", "engaged", "disengaging"))
+    if b <= 0:
+        return np.where(meshed, np.where(D >= 0, 1, -1), 0)
+    st = np.where(D > b / 2, 1, np.where(D < -b / 2, -1, 0)) * meshed
+    on_edge = np.abs(np.abs(D) - b / 2) <= 1e-9 * b
+    n = len(st)
+    for i in np.flatnonzero((np.diff(res.t) == 0) & on_edge[:-1] & on_edge[1:] & meshed[:-1] & meshed[1:]):
+        if i > 0:
+            st[i] = st[i - 1]
+        if i + 2 < n:
+            st[i + 1] = st[i + 2]
+    return st
+
+
+def dog_contact_events(res, k: int, t_from: float = 0.0, window: float = 0.02) -> dict:
+    """Contact changes of synchroniser k's dog teeth after t_from (`dog_contact_state`): dict(losses, regains:
+    times [s] of flank -> gap and gap -> flank, regained_flank: the flank of each regain; landing, landing_flank:
+    the first instant on a flank other than the state at t_from (the end of a traverse of the gap; the first
+    contact if the teeth were in the gap or out of mesh at t_from) and that flank, impact: the peak |tau_teeth|
+    [N m] over `window` s from it (None without landing))."""
+    st_all = dog_contact_state(res, k)
+    keep = res.t >= t_from
+    tt, st = res.t[keep], st_all[keep]
+    losses, regains, flank = [], [], []
+    for i in np.flatnonzero(st[1:] != st[:-1]) + 1:
+        if st[i] == 0 and st[i - 1] != 0:
+            losses.append(float(tt[i]))
+        elif st[i] != 0 and st[i - 1] == 0:
+            regains.append(float(tt[i]))
+            flank.append(int(st[i]))
+    other = np.flatnonzero((st != 0) & (st != st[0]))
+    landing = float(tt[other[0]]) if len(other) else None
+    impact = None
+    if landing is not None:
+        near = (res.t >= landing) & (res.t <= landing + window)
+        impact = float(np.max(np.abs(res[f"sync{k}.tau_teeth"][near])))
+    return dict(losses=losses, regains=regains, regained_flank=flank, landing=landing,
+                landing_flank=None if landing is None else int(st[other[0]]), impact=impact)
+
+
 def backlash_comparison(res_b, res_0, shift: str = "3-4",
                         settings: dsc.ShiftSettings = dsc.ShiftSettings()) -> dict:
     """Shift-quality rows of a run with mesh backlash against the same scenario without: label -> (with,
@@ -1113,15 +1256,21 @@ def backlash_comparison(res_b, res_0, shift: str = "3-4",
     return _both_rows(res_b, res_0, shift, settings, None)
 
 
-def _backlash_section(res_b, res_0, shift, settings, scale) -> list:
-    """Markdown lines: the run with mesh backlash against the report's run without."""
+def _backlash_section(res_b, res_0, shift, settings, scale, dog=None) -> list:
+    """Markdown lines: the run with mesh backlash `scale` (None: none) and dog-tooth backlash `dog` (None:
+    none) against the report's run without."""
     eb = energy_balance(res_b)
-    lines = [f"## Mesh backlash ({scale:g} x the record's nominal)", "",
-             "The same scenario with the meshes of the shift's two gears as elasto-backlash contacts "
-             "(`model(backlash=...)`: the backlash record's mesh stiffness and damping, backlash scaled; started in "
-             "contact at the quasi-static preload). Dog-tooth backlash is not modelled (the Synchroniser's b_teeth "
-             "is a dead zone of the meshing, not an elasto-backlash).", "",
-             "| mesh | losses | regains | first loss [s] | landing on the other flank [s] | flank | "
+    parts = ([f"mesh {scale:g}"] if scale is not None else []) + ([f"dog teeth {dog:g}"] if dog is not None else [])
+    mesh_text = ("the meshes of the shift's two gears as elasto-backlash contacts (`model(backlash=...)`: the "
+                 "backlash record's mesh stiffness and damping, backlash scaled; started in contact at the "
+                 "quasi-static preload)") if scale is not None else "rigid meshes"
+    dog_text = ("both synchronisers' dog teeth with the record's dog-tooth backlash scaled "
+                "(`model(dog_backlash=...)`: the Synchroniser's elasto-backlash teeth, MSL ElastoBacklash law; an "
+                "engaged synchroniser started in contact on the flank of its quasi-static torque, a pre-selecting "
+                "one meshing at the gap centre)") if dog is not None else "dog teeth without backlash"
+    lines = [f"## Backlash ({', '.join(parts)} x the record's nominal)", "",
+             f"The same scenario with {mesh_text} and {dog_text}.", "",
+             "| contact | losses | regains | first loss [s] | landing on the other flank [s] | flank | "
              "impact torque [N m] | flank at the end |", "|---|---:|---:|---:|---:|---:|---:|---:|"]
     def f(x, fmt):
         return "-" if x is None else format(x, fmt)
@@ -1129,7 +1278,8 @@ def _backlash_section(res_b, res_0, shift, settings, scale) -> list:
         lines.append(f"| {e} | {c['losses']} | {c['regains']} | {f(c['first_loss'], '.4f')} | "
                      f"{f(c['landing'], '.4f')} | {f(c['flank'], '+d')} | {f(c['impact'], '.1f')} | "
                      f"{c['final_flank']:+d} |")
-    lines += ["", "(flank +1: drive, -1: coast; counted from the controller's first action, t_shift - t_prep.)", "",
+    lines += ["", "(mesh<g>.backlash: a gear mesh, sync<k>: a synchroniser's dog teeth; flank +1: drive, -1: coast; "
+              "counted from the controller's first action, t_shift - t_prep.)", "",
               "| quantity | unit | with backlash | without | difference |", "|---|---|---:|---:|---:|"]
     for label, (x_b, x_0, unit) in backlash_comparison(res_b, res_0, shift, settings).items():
         den, floor = max(abs(x_b), abs(x_0)), _FLOOR.get(unit, 0.0)
@@ -1202,13 +1352,14 @@ def _fmt(x):
 def report(scenario: str = "combined", shift: str = "3-4", out: str | Path = "out", *,
            sync_actuation: str = "hydraulic", throttle: float = 0.5,
            settings: dsc.ShiftSettings = dsc.ShiftSettings(), s15: Shift15Settings = SHIFT15,
-           T_oil: float | None = None, mesh_loads: str | None = None, backlash: float | None = None) -> Path:
+           T_oil: float | None = None, mesh_loads: str | None = None, backlash: float | None = None,
+           dog_backlash: float | None = None) -> Path:
     """Simulate a scenario and write `<out>/dct_shift_15dof_<scenario>_<from><to>.md` (+ .png): shift-quality
     metrics, the 4-DOF comparison (scenarios 'shift' and 'combined'), the pre-selection summary ('preselect',
     'combined'), the run with the other mesh-load option against this one (`mesh_load_comparison`), the energy
     balance and the real-time factor. `mesh_loads`: the option of the report's run (default 'transmitted').
-    `backlash` (scenarios 'shift', 'combined'): also the run with mesh backlash of that scale and its section
-    (`contact_summary`, `backlash_comparison`)."""
+    `backlash`, `dog_backlash` (scenarios 'shift', 'combined'): also the run with mesh and/or dog-tooth
+    backlash of those scales and its section (`contact_summary`, `backlash_comparison`)."""
     import matplotlib
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
@@ -1300,10 +1451,11 @@ def report(scenario: str = "combined", shift: str = "3-4", out: str | Path = "ou
             text.append("")
     res_t, res_s = (res, res_o) if mesh_loads == "transmitted" else (res_o, res)
     text += _mesh_load_section(res_t, res_s, shift, settings, energy_balance(res_s))
-    if backlash is not None and scenario != "preselect":
+    if (backlash is not None or dog_backlash is not None) and scenario != "preselect":
         res_b = simulate(scenario, shift, sync_actuation=sync_actuation, settings=settings, s15=s15,
-                         throttle=throttle, T_oil=T_oil, mesh_loads=mesh_loads, backlash=backlash)
-        text += _backlash_section(res_b, res, shift, settings, backlash)
+                         throttle=throttle, T_oil=T_oil, mesh_loads=mesh_loads, backlash=backlash,
+                         dog_backlash=dog_backlash)
+        text += _backlash_section(res_b, res, shift, settings, backlash, dog_backlash)
     text += ["## Checks", "", "Energy balance: work = stored-energy change + dissipated (+ potential); "
              "dissipated includes the drag (the drag elements' `loss_power`).", "",
              "| run | engine work [J] | actuator work [J] | stored energy change [J] | "
@@ -1377,14 +1529,19 @@ def main(argv=None) -> int:
     ap.add_argument("--backlash", type=float, default=None, metavar="SCALE",
                     help="also run with mesh backlash of SCALE x the record's nominal and report it against the "
                          "run without (scenarios shift, combined)")
+    ap.add_argument("--dog-backlash", type=float, default=None, metavar="SCALE",
+                    help="dog-tooth backlash of SCALE x the record's nominal in both synchronisers in that run "
+                         "(with or without --backlash; scenarios shift, combined)")
     ap.add_argument("--out", default="out")
     args = ap.parse_args(argv)
     try:
         _check(args.scenario, args.shift, args.sync_actuation, args.throttle)
         _check_backlash(args.backlash)
-        if args.backlash is not None and args.scenario == "preselect":
-            raise ModelError("dct_shift_15dof: --backlash needs scenario 'shift' or 'combined'",
-                             hint="the backlash section compares shift-quality metrics")
+        _check_backlash(args.dog_backlash, "dog_backlash")
+        for opt, val in (("--backlash", args.backlash), ("--dog-backlash", args.dog_backlash)):
+            if val is not None and args.scenario == "preselect":
+                raise ModelError(f"dct_shift_15dof: {opt} needs scenario 'shift' or 'combined'",
+                                 hint="the backlash section compares shift-quality metrics")
         _check_drag(True, args.T_oil)
         _check_mesh_loads(args.mesh_loads, True)
     except (ModelError, ParameterError) as exc:
@@ -1392,7 +1549,7 @@ def main(argv=None) -> int:
     t0 = time.perf_counter()
     path = report(args.scenario, args.shift, args.out, sync_actuation=args.sync_actuation, throttle=args.throttle,
                   mesh_loads=args.mesh_loads,
-                  T_oil=args.T_oil, backlash=args.backlash)
+                  T_oil=args.T_oil, backlash=args.backlash, dog_backlash=args.dog_backlash)
     text = path.read_text(encoding="utf-8")
     line = next((ln for ln in text.splitlines() if ln.startswith("Real-time factor")), "")
     print(f"{path}\n{line}\n(total {time.perf_counter() - t0:.1f} s with compilation and the 4-DOF run)")

@@ -17,6 +17,18 @@ that flank; the impact torque grows with the backlash size; the energy balance o
 energy beyond the gap and the contacts' loss power included) to the tolerance of test_dct_shift_15dof;
 after lock-up the engine runs at output speed x ratio; the report's backlash section and the CLI option; typed
 errors.
+
+Dog-tooth backlash (`model(dog_backlash=...)`, the Synchroniser's elasto-backlash teeth): the 3-4 shift with mesh
+and dog backlash (the mesh model's compile: b_teeth is a run-time parameter) starts steady, on the flanks of the
+teeth torques (found by hand from the mesh torques: the gear's inertia torque between them), and runs like the
+mesh-only model until the first contact loss; the off-going teeth leave contact when the mesh-only model's
+teeth torque changes sign and end on the coast flank, the on-coming teeth (preloaded on the drive flank by the
+open clutch's drag) carry the drive after lock-up; every synchroniser balances its own teeth energy (the
+released energy in its loss power); the energy balance closes; scale 0 is the model without dog backlash. The
+combined 4-3 downshift with dog backlash (CI: the compile of test_dct_shift_15dof's reduced downshift, up to
+0.1 s after the torque phase; slow: the full run with mesh and dog backlash): the pre-selecting synchroniser
+engages before the hand-over, meshes at the gap centre and takes up the backlash onto the drive flank, the
+off-going teeth rattle at the hand-over, lock-up at output speed x ratio, the energy balance closes.
 """
 
 import math
@@ -41,11 +53,12 @@ MESH_A, MESH_B = "mesh3.backlash", "mesh4.backlash"
 _RUNS = {}
 
 
-def run(backlash, scenario="shift"):
-    """The runs of this module, simulated once (the backlash sizes share one compiled model)."""
-    key = (scenario, backlash)
+def run(backlash, scenario="shift", dog=None, shift=SHIFT, t_end=None):
+    """The runs of this module, simulated once (the backlash sizes share one compiled model per structure)."""
+    key = (scenario, backlash, dog, shift, t_end)
     if key not in _RUNS:
-        _RUNS[key] = s15.simulate(scenario, SHIFT, sync_actuation="force", backlash=backlash)
+        _RUNS[key] = s15.simulate(scenario, shift, sync_actuation="force", backlash=backlash, dog_backlash=dog,
+                                  t_end=t_end)
     return _RUNS[key]
 
 
@@ -87,8 +100,9 @@ def test_default_has_rigid_meshes_and_the_option_adds_the_two_contacts():
         assert mesh.value("c") == REC.c_mesh(g, TR) and mesh.value("d") == REC.d_mesh
         assert mesh.value("b") == pytest.approx(REC.b_mesh(g, TR))
         assert abs(mesh.value("phi_rel0")) == pytest.approx(REC.b_mesh(g, TR) / 2)
-    # the synchronisers stay (dog-tooth backlash is not modelled in the shift)
+    # the synchronisers stay, without dog-tooth backlash unless dog_backlash is given
     assert type(m.components["sync1"]).__name__ == "EngagedSynchroniser"
+    assert m.components["sync1"].value("b_teeth") == 0.0 and m.components["sync2"].value("b_teeth") == 0.0
 
 
 def test_start_flanks_from_the_drag_and_inertia_by_hand():
@@ -251,6 +265,10 @@ def test_bad_backlash_is_a_typed_error(bad):
         s15.model(scenario="shift", backlash=bad)
     with pytest.raises(ParameterError, match="backlash"):
         s15.initial_state("shift", backlash=bad)
+    with pytest.raises(ParameterError, match="dog_backlash"):
+        s15.model(scenario="shift", dog_backlash=bad)
+    with pytest.raises(ParameterError, match="dog_backlash"):
+        s15.backlash_params(None, dog=bad)
 
 
 def test_model_error_is_not_raised_for_valid_scales():
@@ -270,9 +288,229 @@ def test_report_section_lists_the_contacts_and_the_metrics():
     text = "\n".join(s15._backlash_section(res_b, res_0, SHIFT, SETTINGS, 1.0))
     assert "| mesh3.backlash | " in text and "| mesh4.backlash | 0 | 0 |" in text
     assert "| shift time | s |" in text and "Energy balance of the backlash run" in text
+    assert "| sync1 |" not in text and "dog teeth without backlash" in text
+
+
+def test_report_section_lists_the_dog_teeth():
+    res_b, res_0 = dog_run(), plain_from_backlash_start()
+    summary = s15.contact_summary(res_b, SHIFT)
+    assert set(summary) == {MESH_A, MESH_B, "sync1", "sync2"}
+    ev = s15.dog_contact_events(res_b, 1, T_QUIET)
+    assert summary["sync1"]["losses"] == len(ev["losses"]) > 0 and summary["sync1"]["flank"] == -1
+    assert summary["sync1"]["impact"] == ev["impact"] > 0
+    assert summary["sync2"]["losses"] == 0 and summary["sync2"]["final_flank"] == 1
+    text = "\n".join(s15._backlash_section(res_b, res_0, SHIFT, SETTINGS, 1.0, DOG))
+    assert "## Backlash (mesh 1, dog teeth 1 x the record's nominal)" in text
+    assert "| sync1 | " in text and "| sync2 | 0 | 0 |" in text and "| mesh3.backlash | " in text
 
 
 def test_cli_rejects_bad_backlash_options():
-    for argv in (["--backlash", "-1"], ["--scenario", "preselect", "--backlash", "1"]):
+    for argv in (["--backlash", "-1"], ["--scenario", "preselect", "--backlash", "1"], ["--dog-backlash", "-1"],
+                 ["--scenario", "preselect", "--dog-backlash", "1"]):
         with pytest.raises(SystemExit):
             s15.main(argv)
+
+
+# -- dog-tooth backlash -------------------------------------------------------------------------------------------
+DOG = 1.0
+T_QUIET = SETTINGS.t_shift - SETTINGS.t_prep
+
+
+def dog_run():
+    """The 3-4 shift with nominal mesh and dog-tooth backlash (the compiled model of run(1.0))."""
+    return run(1.0, dog=DOG)
+
+
+def located(res):
+    """Instants held twice in a result: located events."""
+    return set(res.t[1:][np.diff(res.t) == 0])
+
+
+def first_sign_change(res, name, t_from):
+    y = res[name]
+    after = res.t > t_from
+    flip = np.flatnonzero((np.sign(y[1:]) != np.sign(y[:-1])) & after[1:])
+    return res.t[flip[0] + 1]
+
+
+def test_dog_option_sets_the_teeth_backlash_on_their_start_flanks():
+    """b_teeth = scale x rec.b_dog on both synchronisers, the engaged ones' gap put beside their start
+    deflection (phi_teeth0 = -flank b/2); the flanks by hand: each path's teeth carry its mesh torque less the
+    gear's inertia torque J_gear a_out, the same on both paths (both gears on output shafts), so their signs
+    are the meshes' (3-4: both drive; 4-3: the on-coming path 1 braked by its clutch drag, coast); the run-time
+    parameters equal the model's; the start (x0) does not depend on the dog backlash."""
+    b = DOG * REC.b_dog
+    assert b == pytest.approx(2e-4 / 0.028)
+    for shift, flanks in (("3-4", {1: 1, 2: 1}), ("4-3", {2: 1, 1: -1})):
+        assert s15.dog_flanks("shift", shift) == flanks
+        Tm, Tt = s15.mesh_torques("shift", shift), s15.teeth_torques("shift", shift)
+        a, bb = (int(x) for x in shift.split("-"))
+        ka, kb = (1 if a % 2 else 2), (1 if bb % 2 else 2)
+        inertia = Tm[a] - Tt[ka]
+        assert 0 < inertia < 0.05 and Tm[bb] - Tt[kb] == pytest.approx(inertia, abs=1e-9)
+    m = s15.model(scenario="shift", shift=SHIFT, backlash=1.0, dog_backlash=DOG)
+    p = s15.backlash_params(1.0, "shift", SHIFT, dog=DOG)
+    for k in (1, 2):
+        sy = m.components[f"sync{k}"]
+        assert sy.value("b_teeth") == pytest.approx(b) and sy.value("phi_teeth0") == pytest.approx(-b / 2)
+        assert p[f"sync{k}.b_teeth"] == sy.value("b_teeth") and p[f"sync{k}.phi_teeth0"] == sy.value("phi_teeth0")
+    assert s15.initial_state("shift", SHIFT, backlash=1.0, dog_backlash=DOG) == s15.initial_state(
+        "shift", SHIFT, backlash=1.0)
+    # the pre-selecting synchroniser of 'combined' meshes at the gap centre: no offset parameter
+    mc = s15.model(scenario="combined", shift=SHIFT, sync_actuation="force", dog_backlash=DOG)
+    assert mc.components["sync2"].value("b_teeth") == pytest.approx(b)
+    assert "phi_teeth0" not in mc.components["sync2"].declarations(ac.Parameter)
+    assert mc.components["sync1"].value("phi_teeth0") == pytest.approx(-b / 2)
+
+
+def test_dog_start_is_steady_and_runs_like_the_mesh_model_until_the_release():
+    """The teeth start at rest relative (w_rel = 0, a_rel = 0: the quasi-static start) in contact on their
+    flanks, stay there without a contact change until the controller acts, and until the first teeth contact
+    loss the run is the mesh-only run (in contact the elasto-backlash law is the spring-damper shifted by b/2)."""
+    res, ref = dog_run(), run(1.0)
+    for k in (1, 2):
+        assert res[f"sync{k}.w_rel"][0] == 0.0
+        # a 1 N m imbalance on gear 3 or 4 (J_gear ~ 1e-3 kg m^2) would be ~1e3 rad/s^2
+        assert abs(res[f"sync{k}.a_rel"][0]) < 1e-6
+        st = s15.dog_contact_state(res, k)
+        assert st[0] == 1 and np.all(st[res.t < T_QUIET] == 1), k
+        ev = s15.dog_contact_events(res, k)
+        assert not ev["losses"] or min(ev["losses"]) > T_QUIET
+    # the law differs from the spring-damper once the damping torque reaches the spring torque (the limit of the
+    # no-pulling law), just before a contact opens: compare up to the first such instant of either synchroniser
+    t_first = min(s15.dog_contact_events(res, 1)["losses"])
+    for k in (1, 2):
+        lim = np.abs(res.params[f"sync{k}.d_teeth"] * res[f"sync{k}.w_rel"]) >= np.abs(
+            res.params[f"sync{k}.c_teeth"] * res[f"sync{k}.teeth_deflection"])
+        if lim.any():
+            t_first = min(t_first, res.t[np.argmax(lim)])
+    assert t_first > SETTINGS.t_shift
+    grid = np.linspace(0.0, t_first, 801)
+    for n in ("sync1.tau_teeth", "sync2.tau_teeth", "engine.w", "half_shaft_l.tau"):
+        a, b = on_grid(res, res[n], grid), on_grid(ref, ref[n], grid)
+        # two integrations at rtol 1e-6 whose steps differ after the controller's events (an offset of the gap
+        # by b/2 wrongly placed would show as c_teeth b/2 = 714 N m)
+        assert np.max(np.abs(a - b)) < 1e-4 * np.max(np.abs(b)), (n, np.max(np.abs(a - b)))
+
+
+def test_offgoing_dog_teeth_leave_contact_when_unloaded_the_oncoming_carry_the_drive():
+    res, ref = dog_run(), run(1.0)
+    t_rev = first_sign_change(ref, "sync1.tau_teeth", SETTINGS.t_shift)
+    ev = s15.dog_contact_events(res, 1, SETTINGS.t_shift)
+    assert ev["losses"] and ev["regains"]
+    assert abs(ev["losses"][0] - t_rev) < 0.02, (ev["losses"][0], t_rev)
+    ev_all = s15.dog_contact_events(res, 1)
+    assert set(ev_all["losses"]) <= located(res) and set(ev_all["regains"]) <= located(res)
+    # the unloaded off-going path is dragged by the output after the upshift: coast flank, as its mesh
+    assert ev["landing_flank"] == -1 and s15.dog_contact_state(res, 1)[-1] == -1
+    assert bl.contact_state(res, MESH_A)[-1] == -1
+    # the on-coming teeth, preloaded on the drive flank by clutch 2's drag, carry the drive after lock-up on it
+    q = s15.metrics(res, SHIFT)
+    late = res.t > q.t_lockup + 0.05
+    assert np.all(s15.dog_contact_state(res, 2)[late] == 1)
+    assert np.mean(res["sync2.tau_teeth"][late]) == pytest.approx(np.mean(ref["sync2.tau_teeth"][ref.t > q.t_lockup
+                                                                                                 + 0.05]), rel=0.01)
+    assert np.mean(res["sync2.tau_teeth"][late]) > 50
+    # every instant in contact pushes (gear leads on the drive flank)
+    for k in (1, 2):
+        st = s15.dog_contact_state(res, k)
+        assert np.all(res[f"sync{k}.tau_teeth"][st == 1] >= -1e-9) and np.all(res[f"sync{k}.tau_teeth"][st == -1]
+                                                                             <= 1e-9)
+        assert np.all(np.abs(res[f"sync{k}.tau_teeth"][st == 0]) < 1e-9)
+
+
+def _teeth_energy_check(res, k):
+    """work of the flanges on the teeth, integral tau_teeth w_rel = change of c/2 teeth_deflection^2 + the
+    teeth's loss (the synchroniser's loss power: the sleeve is at rest, the cone unloaded) in the engaged
+    phase, to 1e-3 of the integral of |tau_teeth w_rel|; the stored energy from the angle by hand,
+    c/2 (|D| - b/2)^2."""
+    eng = np.asarray(res.modes[f"sync{k}"]) == "engaged"
+    i0 = np.flatnonzero(eng)[0]
+    t, sl = res.t[i0:], slice(i0, None)
+    assert np.all(eng[sl])
+
+    def integral(y):
+        return float(np.sum(np.diff(t) * 0.5 * (y[1:] + y[:-1])))
+    b, off = res.params[f"sync{k}.b_teeth"], res.params.get(f"sync{k}.phi_teeth0", 0.0)
+    D = res[f"sync{k}.phi_rel"][sl] - res[f"sync{k}.phi_lock"][sl] - off
+    E = 0.5 * res.params[f"sync{k}.c_teeth"] * np.maximum(np.abs(D) - b / 2, 0.0) ** 2
+    p = res[f"sync{k}.tau_teeth"][sl] * res[f"sync{k}.w_rel"][sl]
+    loss = integral(res[f"sync{k}.loss_power"][sl])
+    assert loss > 0
+    assert abs(integral(p) - (E[-1] - E[0]) - loss) < 1e-3 * integral(np.abs(p)), k
+    return loss
+
+
+def test_dog_energy_balance():
+    res = dog_run()
+    eb = s15.energy_balance(res)
+    assert eb["engine_work"] > 1e3
+    assert abs(eb["residual"]) < 2e-5 * eb["engine_work"], eb
+    for k in (1, 2):
+        _teeth_energy_check(res, k)
+
+
+def test_zero_dog_backlash_is_the_model_without():
+    """Scale 0: b_teeth = 0 (the spring-damper teeth), no offset, the same start and the same run."""
+    m0 = s15.model(scenario="shift", shift=SHIFT, backlash=1.0, dog_backlash=0.0)
+    m = s15.model(scenario="shift", shift=SHIFT, backlash=1.0)
+    for k in (1, 2):
+        assert m.components[f"sync{k}"].value("b_teeth") == 0.0 == m0.components[f"sync{k}"].value("b_teeth")
+        assert m.components[f"sync{k}"].value("phi_teeth0") == 0.0 == m0.components[f"sync{k}"].value("phi_teeth0")
+        for n in ("c_teeth", "d_teeth"):
+            assert m0.components[f"sync{k}"].value(n) == m.components[f"sync{k}"].value(n)
+    t_end = 0.05
+    zero, ref = run(1.0, dog=0.0, t_end=t_end), run(1.0)
+    keep = ref.t <= t_end
+    for n in ("sync1.tau_teeth", "sync2.tau_teeth", "engine.w", "vehicle.w"):
+        assert np.allclose(on_grid(zero, zero[n], ref.t[keep]), ref[n][keep], rtol=1e-9, atol=1e-9), n
+
+
+# -- the 4-3 downshift with backlash -----------------------------------------------------------------------------
+T_END_43 = SETTINGS.t_shift + SETTINGS.inertia_phase + SETTINGS.torque_phase + 0.1   # test_dct_shift_15dof's
+
+
+def _check_downshift(res, *, meshes):
+    """The combined 4-3 with dog backlash (and mesh backlash if `meshes`): pre-selection of gear 3 engaged before
+    the hand-over, its teeth meshing at the gap centre and taking up the backlash onto the drive flank after
+    the hand-over; lock-up at output speed x ratio 3; the energy balance."""
+    ev = s15.sync_events(res, 1)
+    assert ev["engaged"] < T_QUIET                            # engaged before the controller acts
+    st1 = s15.dog_contact_state(res, 1)
+    i_mesh = np.searchsorted(res.t, ev["meshing"], side="right")
+    assert st1[i_mesh] == 0                                   # meshed at the gap centre
+    assert s15.dog_contact_events(res, 1)["regains"]           # took up the backlash
+    eb = s15.energy_balance(res)
+    assert abs(eb["residual"]) < 2e-5 * eb["engine_work"], eb
+    q = s15.metrics(res, "4-3")
+    assert np.isfinite(q.t_lockup) and q.t_lockup < res.t[-1] - 0.05
+    late = res.t > q.t_lockup + 0.05
+    w_out, hub = res["sync_hub1.w"][late], res["hub1.w"][late]
+    assert np.allclose(hub, res["clutch_drum.w"][late], rtol=0, atol=1e-9 * np.max(hub))
+    assert np.max(np.abs(hub - GB.ratio(3) * w_out)) < 2e-3 * np.max(hub)
+    assert np.max(np.abs(res["engine.w"][late] - GB.ratio(3) * w_out)) < 5e-3 * np.max(hub)
+    # after lock-up the on-coming teeth drive (power-on downshift), in contact on the drive flank
+    assert np.all(st1[late] == 1) and np.min(res["sync1.tau_teeth"][late]) > 0
+    # the off-going path (gear 4) is no longer loaded: its teeth leave their drive flank at the hand-over
+    assert s15.dog_contact_events(res, 2, SETTINGS.t_shift)["losses"]
+    for k in (1, 2):
+        _teeth_energy_check(res, k)
+    if meshes:
+        assert bl.contact_events(res, "mesh4.backlash", SETTINGS.t_shift).losses
+        assert bl.contact_state(res, "mesh3.backlash")[late][-1] == 1
+    return q
+
+
+def test_downshift_43_with_dog_backlash():
+    """CI version: dog backlash only (the compiled model of test_dct_shift_15dof's combined 4-3), up to 0.1 s
+    after the torque phase."""
+    _check_downshift(run(None, "combined", dog=DOG, shift="4-3", t_end=T_END_43), meshes=False)
+
+
+@pytest.mark.slow
+def test_downshift_43_with_mesh_and_dog_backlash():
+    res = run(1.0, "combined", dog=DOG, shift="4-3")
+    _check_downshift(res, meshes=True)
+    summary = s15.contact_summary(res, "4-3")
+    assert set(summary) == {"sync1", "sync2", "mesh4.backlash", "mesh3.backlash"}
+    assert summary["sync1"]["final_flank"] == 1
