@@ -479,11 +479,17 @@ def _check_downshift(res, *, meshes):
     st1 = s15.dog_contact_state(res, 1)
     i_mesh = np.searchsorted(res.t, ev["meshing"], side="right")
     assert st1[i_mesh] == 0                                   # meshed at the gap centre
-    assert s15.dog_contact_events(res, 1)["regains"]           # took up the backlash
+    # before the hand-over the engaged idle path turns faster than the drum, braked by clutch 1's drag: the
+    # coast flank (as the 'shift' start, dog_flanks); at the hand-over the teeth take up the backlash: the
+    # first landing after t_shift is on the drive flank, before lock-up
+    assert st1[np.searchsorted(res.t, SETTINGS.t_shift)] == -1 == s15.dog_flanks("shift", "4-3")[1]
+    ev_on = s15.dog_contact_events(res, 1, SETTINGS.t_shift)
+    assert ev_on["landing_flank"] == 1 and ev_on["impact"] > 0
     eb = s15.energy_balance(res)
     assert abs(eb["residual"]) < 2e-5 * eb["engine_work"], eb
     q = s15.metrics(res, "4-3")
     assert np.isfinite(q.t_lockup) and q.t_lockup < res.t[-1] - 0.05
+    assert ev_on["landing"] < q.t_lockup
     late = res.t > q.t_lockup + 0.05
     w_out, hub = res["sync_hub1.w"][late], res["hub1.w"][late]
     assert np.allclose(hub, res["clutch_drum.w"][late], rtol=0, atol=1e-9 * np.max(hub))
