@@ -2,6 +2,7 @@
 goes.
 
     python benchmarks/event_overhead.py [--models b4 dct_shift msl.coupled_clutches] [--repeat 20] [--profile]
+    python benchmarks/event_overhead.py --phases [--models ...]
     python benchmarks/event_overhead.py --first-call [--models ...]
 
 Per model (B4 of the shared benchmark README, `tests/core/b4.py`, or a bundled model with its RUN settings):
@@ -10,7 +11,11 @@ machine than wall time) of `--repeat` warm calls of `ac.simulate` after a first 
 real-time factor from the least wall time, and the number of segments. ``--profile``: cProfile of the same
 calls, the time split into the kernel (`_jit_kernels.segment`), initial values (`initial.initial_state`),
 event instants (`HybridRunner._event_instant`), guard set-up (`HybridRunner._guard_functions`), output
-assembly (`HybridRunner._assemble`) and the rest. ``--first-call``: a fresh process per model, the first call
+assembly (`HybridRunner._assemble`) and the rest. ``--phases``: the same split in milliseconds per call, timed by
+wrappers with `time.perf_counter` around those methods and the kernel calls (`jit.JitSegments._kernel` and
+`_bdf_kernel`, which include building the kernels' arrays) instead of cProfile, which inflates many small
+Python calls; nested times are inclusive (a segment includes its guard set-up and its kernel call), with the
+calls per simulation. ``--first-call``: a fresh process per model, the first call
 split into numba's import, the first call of the kernels (numba's load of their on-disk cache) and the rest
 (after a garbage collection, so that the imports' garbage is not collected inside the timed call).
 
@@ -83,6 +88,49 @@ def warm(name, repeat, profile):
     return out
 
 
+PHASES = (("initial values", "simulation", None, "initial_state"),
+          ("segments", "events", "HybridRunner", "_segment"),
+          ("  guard set-up", "events", "HybridRunner", "_guard_functions"),
+          ("  kernel call", "jit", "JitSegments", "_kernel"), ("  kernel call (BDF)", "jit", "JitSegments", "_bdf_kernel"),
+          ("event instants", "events", "HybridRunner", "_event_instant"),
+          ("  event iteration", "events", "HybridRunner", "_iterate"),
+          ("output assembly", "events", "HybridRunner", "_assemble"))
+
+
+def phases(name, repeat):
+    """{label: (ms per simulate, calls per simulate)} of PHASES, from perf_counter wrappers."""
+    import importlib as il
+    import acausal as ac
+    cm, t_end, opts = case(name)
+    ac.simulate(cm, t_end, **opts)
+    acc, cnt, undo = {}, {}, []
+    for label, mod, cls, fn in PHASES:
+        owner = il.import_module("acausal.simulate." + mod)
+        owner = getattr(owner, cls) if cls else owner
+        f = getattr(owner, fn)
+
+        def wrapped(*a, _f=f, _label=label, **k):
+            t0 = time.perf_counter()
+            try:
+                return _f(*a, **k)
+            finally:
+                acc[_label] = acc.get(_label, 0.0) + time.perf_counter() - t0
+                cnt[_label] = cnt.get(_label, 0) + 1
+        setattr(owner, fn, wrapped)
+        undo.append((owner, fn, f))
+    try:
+        t0 = time.perf_counter()
+        for _ in range(repeat):
+            ac.simulate(cm, t_end, **opts)
+        whole = time.perf_counter() - t0
+    finally:
+        for owner, fn, f in reversed(undo):
+            setattr(owner, fn, f)
+    out = {"simulate (whole)": (whole / repeat * 1e3, 1.0)}
+    out.update({label: (acc[label] / repeat * 1e3, cnt[label] / repeat) for label, *_ in PHASES if label in acc})
+    return out
+
+
 def first_call(name):
     t0 = time.perf_counter()
     import acausal as ac
@@ -114,6 +162,7 @@ def main(argv=None):
     ap.add_argument("--repeat", type=int, default=20)
     ap.add_argument("--profile", action="store_true")
     ap.add_argument("--first-call", action="store_true")
+    ap.add_argument("--phases", action="store_true")
     ap.add_argument("--child", default=None, help=argparse.SUPPRESS)
     args = ap.parse_args(argv)
     if args.child:
@@ -130,6 +179,11 @@ def main(argv=None):
                 continue
             r = json.loads(line[7:])
             print(f"  {name:24s} " + ", ".join(f"{k} {v:.3f} s" for k, v in r.items() if k != "model"))
+            continue
+        if args.phases:
+            print(f"  {name}: ms per simulate (calls per simulate)")
+            for label, (ms, calls) in phases(name, args.repeat).items():
+                print(f"    {label:22s} {ms:8.3f} ms  ({calls:g})")
             continue
         r = warm(name, args.repeat, args.profile)
         line = (f"  {name:24s} wall {r['wall'] * 1e3:8.2f} ms  cpu {r['cpu'] * 1e3:8.2f} ms  real-time factor "

@@ -78,3 +78,19 @@ def test_jit_segments_script_on_msl_first(capsys):
     assert row[1] == "RK45"
     assert row[3] == row[5] and int(row[3]) > 100                   # steps: Python / compiled
     assert float(row[row.index("d(x") + 2]) < 1e-9
+
+
+def test_event_overhead_phases_on_b4(capsys):
+    """The phase split of B4: each phase once per segment / event instant / call, and the parts inside
+    the whole (nested times are inclusive)."""
+    _load("event_overhead").main(["--phases", "--models", "b4", "--repeat", "2"])
+    rows = {}
+    for line in capsys.readouterr().out.splitlines()[2:]:
+        label, rest = line.strip().rsplit(" ms", 1)
+        *words, ms = label.split()
+        rows[" ".join(words)] = (float(ms), float(rest.strip(" ()")))
+    assert rows["segments"][1] == 8 and rows["event instants"][1] == 7 and rows["initial values"][1] == 1
+    assert rows["guard set-up"][1] == rows["segments"][1]
+    parts = rows["initial values"][0] + rows["segments"][0] + rows["event instants"][0] + rows["output assembly"][0]
+    assert parts <= rows["simulate (whole)"][0]
+    assert rows["guard set-up"][0] + rows["kernel call"][0] <= rows["segments"][0]
