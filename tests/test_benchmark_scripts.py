@@ -23,6 +23,15 @@ def test_models_bdf_script_on_msl_first(capsys):
     assert all(float(r[-1]) < 1e-4 for r in rows)            # end-state error against the tight Radau run
 
 
+def test_models_bdf_scan_on_msl_first(capsys):
+    """--scan: BDF at 1, 0.1, 0.01 x the model's rtol, Radau at 100, 10, 1 x; a tighter rtol takes more steps."""
+    _load("models_bdf").main(["--only", "msl.first", "--repeat", "1", "--scan"])
+    rows = [line.split() for line in capsys.readouterr().out.splitlines() if line.startswith("msl.first")]
+    assert [r[1] for r in rows] == ["BDF@1x", "BDF@0.1x", "BDF@0.01x", "Radau@100x", "Radau@10x", "Radau@1x"]
+    steps = [int(r[3]) for r in rows]
+    assert steps[0] < steps[2] and steps[3] < steps[5]
+
+
 def test_failure_paths_script_ends_every_case_with_its_error(capsys):
     """Each case raises (or returns) what it is built for, or the script stops with an AssertionError; the
     times are printed, not asserted."""
