@@ -1178,6 +1178,23 @@ def mesh_load_comparison(res_t, res_s, shift: str = "3-4",
     return rows
 
 
+def _difference_rows(rows: dict) -> list:
+    """Markdown table rows `| label | unit | a | b | difference |` of rows label -> (a, b, unit): the relative
+    difference, or the absolute one where both are below the unit's floor (`_FLOOR`: a clutch that carries
+    nothing has no relative difference)."""
+    out = []
+    for label, (a, b, unit) in rows.items():
+        den, floor = max(abs(a), abs(b)), _FLOOR.get(unit, 0.0)
+        if not (np.isfinite(den) and den > 0):
+            rel = "-"
+        elif den < floor:
+            rel = f"{a - b:+.3g} {unit} (both below {floor:g} {unit})"
+        else:
+            rel = f"{100 * (a - b) / den:+.2f} %"
+        out.append(f"| {label} | {unit} | {a:.5g} | {b:.5g} | {rel} |")
+    return out
+
+
 def _mesh_load_section(res_t, res_s, shift, settings, eb_s) -> list:
     """Markdown lines: the transmitted-load run against the static-load run (`mesh_load_comparison`)."""
     rows = mesh_load_comparison(res_t, res_s, shift, settings)
@@ -1189,16 +1206,7 @@ def _mesh_load_section(res_t, res_s, shift, settings, eb_s) -> list:
              "(`'static'`: the record's 50 N m engine torque on the old gear's mesh and its final drive through "
              "the whole run, every other mesh at its idle torque).", "",
              "| quantity | unit | transmitted | static | difference |", "|---|---|---:|---:|---:|"]
-    for label, (x_t, x_s, unit) in rows.items():
-        den = max(abs(x_t), abs(x_s))
-        floor = _FLOOR.get(unit, 0.0)
-        if not (np.isfinite(den) and den > 0):
-            rel = "-"
-        elif den < floor:                              # a clutch that carries nothing: no relative difference
-            rel = f"{x_t - x_s:+.3g} {unit} (both below {floor:g} {unit})"
-        else:
-            rel = f"{100 * (x_t - x_s) / den:+.2f} %"
-        lines.append(f"| {label} | {unit} | {x_t:.5g} | {x_s:.5g} | {rel} |")
+    lines += _difference_rows(rows)
     lines += ["", f"Energy balance of the static-load run: residual {eb_s['residual']:.2g} J of "
               f"{eb_s['engine_work']:.1f} J engine work.", ""]
     return lines
@@ -1319,15 +1327,7 @@ def _backlash_section(res_b, res_0, shift, settings, scale, dog=None) -> list:
     lines += ["", "(mesh<g>.backlash: a gear mesh, sync<k>: a synchroniser's dog teeth; flank +1: drive, -1: coast; "
               "counted from the controller's first action, t_shift - t_prep.)", "",
               "| quantity | unit | with backlash | without | difference |", "|---|---|---:|---:|---:|"]
-    for label, (x_b, x_0, unit) in backlash_comparison(res_b, res_0, shift, settings).items():
-        den, floor = max(abs(x_b), abs(x_0)), _FLOOR.get(unit, 0.0)
-        if not (np.isfinite(den) and den > 0):
-            rel = "-"
-        elif den < floor:                              # a clutch that carries nothing: no relative difference
-            rel = f"{x_b - x_0:+.3g} {unit} (both below {floor:g} {unit})"
-        else:
-            rel = f"{100 * (x_b - x_0) / den:+.2f} %"
-        lines.append(f"| {label} | {unit} | {x_b:.5g} | {x_0:.5g} | {rel} |")
+    lines += _difference_rows(backlash_comparison(res_b, res_0, shift, settings))
     lines += ["", f"Energy balance of the backlash run: residual {eb['residual']:.2g} J of {eb['engine_work']:.1f} J "
               f"engine work; real-time factor {res_b.stats['real_time_factor']:.3g} ({res_b.stats['method']}).", ""]
     return lines

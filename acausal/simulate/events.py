@@ -675,32 +675,28 @@ class HybridRunner:
         ev.set_discrete(d)
         tmid = 0.5 * (t + seg_end)
         ev.set_time_mid(tmid)
-        gfuns = self._guard_functions(d, t, x)
-        if self.progress:
-            gfuns = gfuns + [self._progress_probe(t0, t1)]
-        counter = te = None
+        te = None
         if self.t_eval is not None:
             # the segment end is always an output point: the state there starts the next segment
             te = np.union1d(self.t_eval[(self.t_eval >= t) & (self.t_eval <= seg_end)], [seg_end])
-            counter = _StepCounter()           # with output points, len(sol.t) does not count steps
-            gfuns = gfuns + [counter]
-        sample = gfuns.n_terminal > 0          # every step is also sampled inside (acausal.simulate.crossings)
+        hold = None
         for attempt in (0, 1):
+            gfuns = self._guard_functions(d, t, x) if hold is None else self._guard_functions(d, t, x, hold=hold)
+            if self.progress:
+                gfuns = gfuns + [self._progress_probe(t0, t1)]
+            counter = None
+            if te is not None:
+                counter = _StepCounter()           # with output points, len(sol.t) does not count steps
+                gfuns = gfuns + [counter]
+            sample = gfuns.n_terminal > 0          # every step is also sampled inside (acausal.simulate.crossings)
             sol = (self.segment_solver or integrate)(rhs, (t, seg_end), x, method=method, rtol=self.rtol,
                                                      atol=self.atol, max_step=self.max_step, events=gfuns,
                                                      t_eval=te, sample_guards=sample, **opts)
+            self._nseg += 1
+            # a guard that crossed inside its round-off band: the segment again, with it measured from the edge
             hold = self._spurious_crossing(sol, gfuns, d, t, x) if attempt == 0 and sol.status == 1 else None
             if hold is None:
                 break
-            # the guard crossed inside its round-off band: the segment again, with it measured from the edge
-            gfuns = self._guard_functions(d, t, x, hold=hold)
-            if self.progress:
-                gfuns = gfuns + [self._progress_probe(t0, t1)]
-            if self.t_eval is not None:
-                counter = _StepCounter()
-                gfuns = gfuns + [counter]
-            self._nseg += 1
-        self._nseg += 1
         self.solver_njev += int(getattr(sol, "njev", 0) or 0)
         self.solver_nlu += int(getattr(sol, "nlu", 0) or 0)
         if not isinstance(sol.y, np.ndarray) or sol.y.ndim != 2:      # no output point in this segment

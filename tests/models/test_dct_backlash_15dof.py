@@ -32,11 +32,11 @@ from acausal.library.rotational import ElastoBacklash, IdealGear, Inertia, Sprin
 from acausal.library.rotational.gears import BacklashGear
 from acausal.models import dct_backlash as bl
 from acausal.models import dct_powertrain_15dof as d15
-from acausal.models import powertrain_drag as pdg
 from acausal.models.params.backlash import BACKLASH as REC
 from acausal.models.params.drag import PLACEHOLDER_DRAG as DRAG
 from acausal.models.params.drag import state_operating_point
 from acausal.models.params.transmission import TRANSMISSION as TR
+from path_balance import ENGINE_SIDE, PATH_GEARS, external_less_inertia
 
 T_END = 0.8
 _RUNS = {}
@@ -300,10 +300,6 @@ def test_energy_balance(scenario, backlash, drag, meshes):
 
 
 # -- mesh loads that follow the transmitted torque -----------------------------------------------------------------
-ENGINE_SIDE = ("engine", "dmf_primary", "dmf_secondary", "clutch_drum")
-PATH_GEARS = {1: (1, 3, 5), 2: (2, 4, 6)}
-
-
 def held():
     """Path -> held gear of the tips (record gear on its path, the next one pre-selected on the other)."""
     k, g = engaged()
@@ -323,22 +319,7 @@ def path_torque(res, k, through):
                                                if x != g or through == "teeth"}}
     if k == engaged()[0]:
         f.update({n: 1.0 for n in ENGINE_SIDE})
-    total = np.zeros_like(res.t, dtype=float)
-    for name, fac in f.items():
-        total -= res.params[f"{name}.J"] * np.asarray(res[f"{name}.a"]) * fac
-    if "engine" in f:
-        total += np.asarray(res["engine_source.tau"])
-    for j in (1, 2):
-        on_drum, on_hub = "clutch_drum" in f, f"hub{j}" in f
-        if on_drum != on_hub:
-            total += np.asarray(res[f"clutch{j}.tau"]) * (1.0 if on_drum else -1.0)
-    for name in DRAG.specs():
-        body, against = (pdg.BODY_MAP_15DOF[x] for x in DRAG.location(name))
-        tau = np.asarray(res[f"drag_{name}.tau"])
-        if body in f:
-            total -= tau * f[body]
-        if against in f:
-            total += tau * f[against]
+    total = external_less_inertia(res, f, DRAG, lambda name: res.params[f"{name}.J"])
     return r * total
 
 

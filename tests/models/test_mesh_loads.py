@@ -41,25 +41,17 @@ from acausal.models.dct_shift_control import ShiftSettings
 from acausal.models.params.drag import PLACEHOLDER_DRAG as REC
 from acausal.models.params.drag import state_operating_point
 from acausal.models.params.transmission import TRANSMISSION as TR
+from path_balance import ENGINE_SIDE, PATH_GEARS, external_less_inertia
+from test_dct_shift_15dof import run as _shift_run
 
 GB = TR.gearbox
 SETTINGS = ShiftSettings()
-PATH_GEARS = {1: (1, 3, 5), 2: (2, 4, 6)}
-_RUNS = {}
 
 
 def run(key):
-    """The runs of this module, simulated once (the models of test_dct_shift_15dof's runs: one compilation
-    per session)."""
-    if key not in _RUNS:
-        if key == "combined_34":
-            _RUNS[key] = s15.simulate("combined", "3-4", sync_actuation="hydraulic")
-        elif key == "combined_43":
-            t_end = SETTINGS.t_shift + SETTINGS.inertia_phase + SETTINGS.torque_phase + 0.1
-            _RUNS[key] = s15.simulate("combined", "4-3", sync_actuation="force", t_end=t_end)
-        else:
-            raise KeyError(key)
-    return _RUNS[key]
+    """The runs of this module: test_dct_shift_15dof's (`combined_43` is its reduced combined 4-3), simulated
+    once per session."""
+    return _shift_run({"combined_43": "combined_43_reduced"}.get(key, key))
 
 
 def shift_of(key):
@@ -256,7 +248,24 @@ def test_preselection_mesh_friction_grows_by_the_cone_share(key):
 
 
 # -- the torque balance of a path -------------------------------------------------------------------------------
-ENGINE_SIDE = ("engine", "dmf_primary", "dmf_secondary", "clutch_drum")
+def check_loads(res, win, T_net, state, loaded, idle, bal_idle, below=None, share=0.1):
+    """At 20 points of `win`: the meshes `loaded` carry the load of `state_operating_point(state)` at the engine
+    torque T_net (to 1e-3); each mesh of `idle` ((name, reflection factor)), not loaded in that state, carries
+    the idle path's own torque balance `bal_idle` (within 0.02 N m), both floored at the mesh's idle torque;
+    `below` (mesh -> driving mesh): each such load under `share` of the driving mesh's."""
+    idx = np.flatnonzero(win)
+    for j in range(0, len(idx), max(1, len(idx) // 20)):
+        i = idx[j]
+        _, loads = state_operating_point(state, engine_torque=float(T_net[j]))
+        for mesh in loaded:
+            want = math.hypot(loads[mesh]["T_load"], REC.specs()[mesh].T_idle)
+            assert res[f"drag_{mesh}.T_load"][i] == pytest.approx(want, rel=1e-3), mesh
+        for mesh, kin in idle:
+            assert mesh not in loads                              # static: its idle torque
+            want = math.hypot(kin * bal_idle[i], REC.specs()[mesh].T_idle)
+            assert res[f"drag_{mesh}.T_load"][i] == pytest.approx(want, abs=0.02), mesh
+            if below:
+                assert res[f"drag_{mesh}.T_load"][i] < share * res[f"drag_{below[mesh]}.T_load"][i]
 
 
 def path_bodies(k, with_engine):
@@ -275,22 +284,7 @@ def teeth_torque_balance(res, k, gear, with_engine):
     in the set, every drag element acting on a body of the set (-tau on its body, +tau on its reference)."""
     f = path_bodies(k, with_engine)
     m = res.model
-    total = np.zeros_like(res.t, dtype=float)
-    for name, fac in f.items():
-        total -= m.components[name].value("J") * np.asarray(res[f"{name}.a"]) * fac
-    if with_engine:
-        total += np.asarray(res["engine_source.tau"])
-    for j in (1, 2):
-        on_drum, on_hub = "clutch_drum" in f, f"hub{j}" in f
-        if on_drum != on_hub:
-            total += np.asarray(res[f"clutch{j}.tau"]) * (1.0 if on_drum else -1.0)
-    for name in REC.specs():
-        body, against = (pdg.BODY_MAP_15DOF[x] for x in REC.location(name))
-        tau = np.asarray(res[f"drag_{name}.tau"])
-        if body in f:
-            total -= tau * f[body]
-        if against in f:
-            total += tau * f[against]
+    total = external_less_inertia(res, f, REC, lambda name: m.components[name].value("J"))
     J_ring = m.components[f"sync{k}"].value("J_ring")
     return GB.ratio(gear) * total - J_ring * np.asarray(res[f"sync{k}.a_ring"])
 
@@ -320,20 +314,9 @@ def test_loads_before_the_shift_are_the_operating_point(key):
     # the engine torque less the upstream inertia and drag torques (the inertia torques of the shuffle the
     # pre-selection excited move it by up to 28 % of the engine torque here)
     T_net = balance[win] / GB.ratio(a)
-    state = s15.pre_shift_state(shift)
-    idx = np.flatnonzero(win)
-    for j in range(0, len(idx), max(1, len(idx) // 20)):
-        i = idx[j]
-        _, loads = state_operating_point(state, engine_torque=float(T_net[j]))
-        for mesh in (f"mesh{a}", f"final_drive{k_off}"):
-            want = math.hypot(loads[mesh]["T_load"], REC.specs()[mesh].T_idle)
-            assert res[f"drag_{mesh}.T_load"][i] == pytest.approx(want, rel=1e-3), mesh
-        for mesh, kin, driving in ((f"mesh{b}", 1 / GB.ratio(b), f"mesh{a}"),
-                                   (f"final_drive{k_on}", 1.0, f"final_drive{k_off}")):
-            assert mesh not in loads                              # static: its idle torque
-            want = math.hypot(kin * bal_idle[i], REC.specs()[mesh].T_idle)
-            assert res[f"drag_{mesh}.T_load"][i] == pytest.approx(want, abs=0.02), mesh
-            assert res[f"drag_{mesh}.T_load"][i] < 0.1 * res[f"drag_{driving}.T_load"][i]
+    check_loads(res, win, T_net, s15.pre_shift_state(shift), (f"mesh{a}", f"final_drive{k_off}"),
+                ((f"mesh{b}", 1 / GB.ratio(b)), (f"final_drive{k_on}", 1.0)), bal_idle,
+                below={f"mesh{b}": f"mesh{a}", f"final_drive{k_on}": f"final_drive{k_off}"})
     shaft = -np.asarray(res[f"output_shaft{k_off}.tau"])[win]
     assert np.max(np.abs(np.asarray(res[f"drag_final_drive{k_off}.T_load"])[win] - shaft)) < 1.0
     # the static option's load of the old gear's mesh is the record's 50 N m, well below what it transmits on
@@ -365,18 +348,9 @@ def test_after_the_handover_the_oncoming_path_carries_the_load(key):
     assert 0.1 < np.max(np.abs(off[win])) < 2.5
     T_net = bal_on[win] / GB.ratio(b)            # the engine torque less the inertia torques of the shuffle
     post = {4: "4th_c2_sync1_3rd", 3: "3rd_c1_sync2_4th"}[b]           # gear b on clutch b, gear a held
-    idx = np.flatnonzero(win)
-    for j in range(0, len(idx), max(1, len(idx) // 20)):
-        i = idx[j]
-        _, loads = state_operating_point(post, engine_torque=float(T_net[j]))
-        for mesh in (f"mesh{b}", f"final_drive{k_on}"):
-            want = math.hypot(loads[mesh]["T_load"], REC.specs()[mesh].T_idle)
-            assert res[f"drag_{mesh}.T_load"][i] == pytest.approx(want, rel=1e-3), mesh
-        for mesh, kin in ((f"mesh{a}", 1 / GB.ratio(a)), (f"final_drive{k_off}", 1.0)):
-            assert mesh not in loads
-            want = math.hypot(kin * bal_off[i], REC.specs()[mesh].T_idle)
-            assert res[f"drag_{mesh}.T_load"][i] == pytest.approx(want, abs=0.02), mesh
-            assert res[f"drag_{mesh}.T_load"][i] < 0.05 * res[f"drag_mesh{b}.T_load"][i]
+    check_loads(res, win, T_net, post, (f"mesh{b}", f"final_drive{k_on}"),
+                ((f"mesh{a}", 1 / GB.ratio(a)), (f"final_drive{k_off}", 1.0)), bal_off,
+                below={f"mesh{a}": f"mesh{b}", f"final_drive{k_off}": f"mesh{b}"}, share=0.05)
 
 
 # -- energy balance ------------------------------------------------------------------------------------------------
