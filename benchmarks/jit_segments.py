@@ -13,6 +13,13 @@ factor on the compiled path. Then, per model, the cost of one evaluation of [x' 
     python benchmarks/jit_segments.py --bdf-size        # BDF on the B1 chain: Python vs kernel by size
     python benchmarks/jit_segments.py --opt-levels [--only ...]   # LLVM level 0 vs the default policy
     python benchmarks/jit_segments.py --versus Radau --only clutch_hydraulics   # RUN method vs another
+    python benchmarks/jit_segments.py --per-step --only dct_shift dct_driveline    # a kernel step's cost
+
+``--per-step``: the kernel call of the model's longest segment (its RUN settings; RK45 or BDF kernel),
+repeated alone on copies of its inputs: the least CPU time per accepted step and per evaluation, with the
+segment's guards and with none (the guard arrays emptied, so the kernel integrates on without looking for
+crossings), and the cost of one evaluation of [x' | guards | relations] in a loop of the kernel's own
+`evaluate` at the segment's start.
 """
 
 from __future__ import annotations
@@ -241,6 +248,75 @@ def bdf_size(sizes=(10, 50, 100, 200)):
     print(f"(the compiled BDF runs up to {jit.BDF_MAX_STATES} states)")
 
 
+def per_step(name, mod, repeat=20):
+    """CPU time per step of the kernel on the model's longest segment, with its guards and without."""
+    import acausal as ac
+    from numba import njit
+    from acausal.cli import simulate_kwargs
+    from acausal.simulate import _jit_bdf, _jit_kernels
+    run = simulate_kwargs(mod)
+    t_end = run.pop("t_end")
+    bdf = run.get("method", "RK45") == "BDF"
+    kmod, kname = (_jit_bdf, "bdf_segment") if bdf else (_jit_kernels, "segment")
+    names = list(__import__("inspect").signature(getattr(kmod, kname).py_func).parameters)
+    ix = {n: i for i, n in enumerate(names)}
+    cm = ac.compile_model(mod.model())
+    calls, kernel = [], getattr(kmod, kname)
+
+    def spy(*a):
+        calls.append([x.copy() if isinstance(x, np.ndarray) else x for x in a])
+        return kernel(*a)
+    setattr(kmod, kname, spy)
+    try:
+        ac.simulate(cm, t_end, **run)
+    finally:
+        setattr(kmod, kname, kernel)
+    if not calls:
+        print(f"{name:24s} no kernel segment ran")
+        return None
+    a = max(calls, key=lambda c: c[ix["t_bound"]] - c[ix["t0"]])
+
+    def timed(args):
+        best, steps, fev = float("inf"), 0, 0
+        for _ in range(repeat):
+            b = [x.copy() if isinstance(x, np.ndarray) else x for x in args]
+            c0 = time.process_time()
+            r = kernel(*b)
+            best = min(best, time.process_time() - c0)
+        if bdf:
+            steps, fev = int(b[ix["C"]][3]), int(b[ix["C"]][0])
+        else:
+            steps, fev = int(r[5]), int(r[4])
+        return best, steps, fev, int(b[ix["t_hit"]][1])
+
+    bare = list(a)
+    for k in ("gk", "gv0", "gz", "gdir") + (("g_old",) if bdf else ()):
+        bare[ix[k]] = bare[ix[k]][:0]
+    rows = {}
+    for label, args in (("guards", a), ("no guards", bare)):
+        rows[label] = timed(args)
+
+    @njit
+    def loop(count, t, y, W, fin, st, st_k, st_off, st_slots, buf, out):
+        for _ in range(count):
+            _jit_kernels.evaluate(t, y, W, fin, st, st_k, st_off, st_slots, buf, out)
+    fin = a[ix["fin"]]
+    buf, out = np.zeros(int(max(fin[3], 1))), np.zeros(int(fin[2]))
+    ev_args = (a[ix["t0"]], a[ix["y0"]].copy(), a[ix["W"]].copy(), fin, a[ix["st"]], a[ix["st_k"]],
+               a[ix["st_off"]], a[ix["st_slots"]], buf, out)
+    loop(10, *ev_args)
+    c0 = time.process_time()
+    loop(20000, *ev_args)
+    one = (time.process_time() - c0) / 20000
+    n_guards = len(a[ix["gk"]])
+    print(f"{name:24s} {'BDF' if bdf else 'RK45':4s} {len(cm.state_names):3d} states {n_guards:3d} guards; "
+          f"segment {a[ix['t0']]:.4f}..{a[ix['t_bound']]:.4f} s; one evaluation {one * 1e6:.3f} us")
+    for label, (best, steps, fev, samples) in rows.items():
+        print(f"    {label:10s} {best * 1e6:9.1f} us  {steps:5d} steps  {fev:6d} evaluations  {samples:5d} samples"
+              f"  {best / max(steps, 1) * 1e6:7.2f} us/step  {best / max(fev + samples, 1) * 1e6:6.3f} us/evaluation")
+    return {"evaluation": one, **rows}
+
+
 def main(argv=None):
     ap = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
     ap.add_argument("--repeat", type=int, default=2)
@@ -250,6 +326,8 @@ def main(argv=None):
                     help="only the first simulation of a fresh process, with an empty and a warm numba cache")
     ap.add_argument("--bdf-size", action="store_true", help="only BDF on the B1 chain by size, Python vs kernel")
     ap.add_argument("--versus", metavar="METHOD", help="only the RUN method against METHOD on the --only models")
+    ap.add_argument("--per-step", action="store_true",
+                    help="only a kernel step's CPU time on each model's longest segment, with and without guards")
     ap.add_argument("--opt-levels", action="store_true",
                     help="only compile time and evaluation cost at LLVM level 0 and with the default policy")
     args = ap.parse_args(argv)
@@ -267,6 +345,10 @@ def main(argv=None):
     if args.versus:
         for name, mod in mods:
             versus(name, mod, args.versus, args.repeat)
+        return 0
+    if args.per_step:
+        for name, mod in mods:
+            per_step(name, mod, max(args.repeat, 5))
         return 0
     if args.opt_levels:
         print("LLVM optimisation level: every function at level 0, then the default policy")

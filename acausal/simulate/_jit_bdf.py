@@ -44,8 +44,8 @@ C_FEV, C_JEV, C_LU, C_STEPS = 0, 1, 2, 3
 
 
 @njit(cache=True, error_model="numpy")
-def _rescale(D, order, rho, RU, R, U):
-    """D[:order + 1] <- (R(rho) U)^T D[:order + 1] (bdf._rescale_differences)."""
+def _rescale(D, order, rho, RU, R, U, T):
+    """D[:order + 1] <- (R(rho) U)^T D[:order + 1] (bdf._rescale_differences); T: (MAX_ORDER + 1, n) work."""
     if rho == 1.0:
         return
     k = order + 1
@@ -63,14 +63,15 @@ def _rescale(D, order, rho, RU, R, U):
                 acc += R[i, m] * U[m, j]
             RU[i, j] = acc
     n = D.shape[1]
-    tmp = np.empty((k, n))
     for j in range(k):
         for c in range(n):
             acc = 0.0
             for i in range(k):
                 acc += RU[i, j] * D[i, c]
-            tmp[j, c] = acc
-    D[:k] = tmp
+            T[j, c] = acc
+    for j in range(k):
+        for c in range(n):
+            D[j, c] = T[j, c]
 
 
 @njit(cache=True, error_model="numpy")
@@ -307,6 +308,7 @@ def bdf_segment(W, fin, st, st_k, st_off, st_slots, y0, t0, t_bound, rtol, atol,
     R = np.empty((MAX_ORDER + 1, MAX_ORDER + 1))
     U = np.empty((MAX_ORDER + 1, MAX_ORDER + 1))
     RU = np.empty((MAX_ORDER + 1, MAX_ORDER + 1))
+    T = np.empty((MAX_ORDER + 1, n))
     rtol = max(rtol, 100 * EPS)
     newton_tol = max(10 * EPS / rtol, min(0.03, rtol ** 0.5))
     thresh = np.empty(n)
@@ -396,11 +398,11 @@ def bdf_segment(W, fin, st, st_k, st_off, st_slots, y0, t0, t_bound, rtol, atol,
         min_step = 10 * abs(np.nextafter(t, np.inf) - t)
         if h_abs > max_step:
             if h_abs > max_step * (1.0 + 16 * EPS):
-                _rescale(D, order, max_step / h_abs, RU, R, U)
+                _rescale(D, order, max_step / h_abs, RU, R, U, T)
                 n_equal = 0
             h_abs = max_step
         elif h_abs < min_step:
-            _rescale(D, order, min_step / h_abs, RU, R, U)
+            _rescale(D, order, min_step / h_abs, RU, R, U, T)
             h_abs = min_step
             n_equal = 0
         n_iter = 0
@@ -413,7 +415,7 @@ def bdf_segment(W, fin, st, st_k, st_off, st_slots, y0, t0, t_bound, rtol, atol,
             t_new = t + h
             if t_new - t_bound > 0:
                 t_new = t_bound
-                _rescale(D, order, abs(t_new - t) / h_abs, RU, R, U)
+                _rescale(D, order, abs(t_new - t) / h_abs, RU, R, U, T)
                 n_equal = 0
                 stale = True
             h = t_new - t
@@ -486,7 +488,7 @@ def bdf_segment(W, fin, st, st_k, st_off, st_slots, y0, t0, t_bound, rtol, atol,
                 current = True
             if not ok:
                 h_abs *= 0.5
-                _rescale(D, order, 0.5, RU, R, U)
+                _rescale(D, order, 0.5, RU, R, U, T)
                 n_equal = 0
                 stale = True
                 continue
@@ -497,7 +499,7 @@ def bdf_segment(W, fin, st, st_k, st_off, st_slots, y0, t0, t_bound, rtol, atol,
             if not err <= 1.0:
                 rho = max(MIN_FACTOR, safety * err ** (-1.0 / (order + 1))) if err > 1.0 else 0.5
                 h_abs *= rho
-                _rescale(D, order, rho, RU, R, U)
+                _rescale(D, order, rho, RU, R, U, T)
                 n_equal = 0
                 continue
             break
@@ -539,15 +541,15 @@ def bdf_segment(W, fin, st, st_k, st_off, st_slots, y0, t0, t_bound, rtol, atol,
             if abs(rho - 1.0) <= 16 * EPS:
                 rho = 1.0
             h_abs = h_abs * rho
-            _rescale(D, order, rho, RU, R, U)
+            _rescale(D, order, rho, RU, R, U, T)
             n_equal = 0
             if rho != 1.0 or best != 1:
                 stale = True
-        y = yn.copy()
+        y[:] = yn
         if t == t_bound:
             status = REACHED
         t_stop = t
-        Q = D[:order + 1].copy()
+        Q = D[:order + 1]           # the step's interpolant (D changes only in the next step)
         if m:
             # the guards at the step's end, then inside it
             if not evaluate(t, y, W, fin, st, st_k, st_off, st_slots, buf, out):

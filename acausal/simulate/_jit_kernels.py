@@ -258,9 +258,12 @@ def _root(kind, k, direction, a, b, ga, gb, Q, t_old, h, y_old, yb, W, fin, st, 
 
 
 @njit(cache=True, error_model="numpy")
-def _active(ga, gb, gdir, i):
-    up = ga[i] <= 0 and gb[i] >= 0
-    down = ga[i] >= 0 and gb[i] <= 0
+def _active(gm, ia, ib, gdir, i):
+    """Guard i changes sign in its direction between the samples ia and ib of gm (rows: samples)."""
+    a = gm[ia, i]
+    b = gm[ib, i]
+    up = a <= 0 and b >= 0
+    down = a >= 0 and b <= 0
     d = gdir[i]
     return (up and d > 0) or (down and d < 0) or ((up or down) and d == 0)
 
@@ -323,7 +326,7 @@ def _scan(kind, Q, t_old, hh, y_old, t, g_old, g_new, gm, tg, have, stack, yb, W
         best_t = np.inf
         best_k = -1
         for k in range(m):
-            if _active(gm[ia], gm[ib], gdir, k):
+            if _active(gm, ia, ib, gdir, k):
                 r = _root(kind, k, gdir[k], tg[ia], tg[ib], gm[ia, k], gm[ib, k], Q, t_old if kind == RK else t, hh,
                           y_old, yb, W, fin, st, st_k, st_off, st_slots, buf, out, gk, gv0, gz)
                 if r < best_t:
@@ -358,6 +361,10 @@ def segment(W, fin, st, st_k, st_off, st_slots, y0, t0, t_bound, rtol, atol, max
     nsteps = 0
     fired = -1
     K = np.empty((7, n))
+    ys = np.empty(n)                # a stage's state
+    y_new = np.empty(n)             # the step's end (its buffer changes places with y's when it is accepted)
+    f_new = np.empty(n)
+    Q = np.empty((n, 4))            # the step's dense output
     # the step's start: derivative and guards
     if not evaluate(t, y, W, fin, st, st_k, st_off, st_slots, buf, out):
         return UNSOLVED, n_out, t, 0.0, nfev, nsteps, -1, teval_i
@@ -421,7 +428,6 @@ def segment(W, fin, st, st_k, st_off, st_slots, y0, t0, t_bound, rtol, atol, max
             h_abs = abs(h)
             K[0] = f
             for s in range(1, 6):
-                ys = y.copy()
                 for i in range(n):
                     acc = 0.0
                     for j in range(s):
@@ -433,7 +439,6 @@ def segment(W, fin, st, st_k, st_off, st_slots, y0, t0, t_bound, rtol, atol, max
                 K[s] = out[:n]
             if not ok:
                 break
-            y_new = np.empty(n)
             for i in range(n):
                 acc = 0.0
                 for j in range(6):
@@ -442,7 +447,7 @@ def segment(W, fin, st, st_k, st_off, st_slots, y0, t0, t_bound, rtol, atol, max
             if not evaluate(t + h, y_new, W, fin, st, st_k, st_off, st_slots, buf, out):
                 ok = False
                 break
-            f_new = out[:n].copy()
+            f_new[:] = out[:n]
             _guard_values(out, gk, gv0, gz, g_new)      # the guards at the step's end, if it is accepted
             K[6] = f_new
             nfev += 6
@@ -478,11 +483,13 @@ def segment(W, fin, st, st_k, st_off, st_slots, y0, t0, t_bound, rtol, atol, max
             if not evaluate(t_new, y_new, W, fin, st, st_k, st_off, st_slots, buf, out):
                 return UNSOLVED, n_out, t_old, h_abs, nfev, nsteps, -1, teval_i
             _guard_values(out, gk, gv0, gz, g_new)
-        t, y, f = t_new, y_new, f_new
+        # y_old keeps the step's start for the dense output; its buffer takes the next step's end
+        t = t_new
+        y, y_new = y_new, y
+        f, f_new = f_new, f
         if t == t_bound:
             status = REACHED
         # dense output Q = K^T P
-        Q = np.zeros((n, 4))
         for i in range(n):
             for c in range(4):
                 acc = 0.0
