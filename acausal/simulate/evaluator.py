@@ -6,6 +6,7 @@ from __future__ import annotations
 
 import difflib
 import math
+from fractions import Fraction
 
 import numpy as np
 import symengine as se
@@ -65,51 +66,83 @@ def input_functions(cm, inputs: dict | None) -> dict:
     return out
 
 
+def _exact(v: float):
+    """The exact rational a finite double stands for (a symengine number); a non-finite one as it is."""
+    if not math.isfinite(v):
+        return se.RealDouble(v)
+    num, den = float(v).as_integer_ratio()
+    return se.Rational(num, den) if den != 1 else se.Integer(num)
+
+
+def _exact_values(exprs, names, p, model: str) -> list:
+    """The values of `exprs` at the parameter values p, exactly: the parameters and the numbers in the
+    expressions enter as the exact rationals their doubles stand for, and a value rational in them comes back
+    as a `Fraction` (an expression that is not, a function of a parameter, is evaluated in floating point and
+    comes back as a float). Exact sums and products do not depend on the order of their terms, which a
+    compiled model loaded from the cache holds differently from the model just compiled."""
+    subs = {se.Symbol(n): _exact(float(v)) for n, v in zip(names, p)}
+    out = []
+    for e in exprs:
+        floats = e.atoms(se.RealDouble)
+        if floats:              # at the same time as the parameters: a double next to an exact number rounds
+            v = e.xreplace({**subs, **{f: _exact(float(f)) for f in floats}})
+        else:
+            v = e.xreplace(subs) if e.free_symbols else e
+        if v.is_Rational:
+            out.append(Fraction(int(v.p), int(v.q)))
+            continue
+        try:
+            out.append(float(v.evalf()))
+        except (RuntimeError, TypeError, ValueError) as exc:
+            raise ModelError(f"A time event of model '{model}' has no numeric time: {e} = {v}",
+                             hint="a time event's instant must be a number once the parameters are set "
+                                  f"({type(exc).__name__}: {exc})") from None
+    return out
+
+
 def time_event_times(cm, p: np.ndarray, t0: float, t1: float) -> list:
-    """Times of the model's time events in (t0, t1): declared by components and found in conditions."""
+    """Times of the model's time events in (t0, t1): declared by components and found in conditions.
+
+    Each instant (start + k period + offset) is computed exactly from the parameters' doubles
+    (`_exact_values`) and rounded once to the nearest double, so it does not depend on how the expressions
+    hold their terms (a model from the cache gives the instants of the model just compiled, bit for bit;
+    docs/modes_and_events.md, "Time events"). Memoised per parameter vector and interval."""
     red = cm.runtime
     specs = [(s.start, s.period, s.offsets) for s in red.time_events]
     specs += [(a, b, (se.Integer(0),)) for a, b in cm.numeric.time_events]
     if not specs:
         return []
-    times = set()
-    key = "time_event_fn"
-    fn = cm._memo.get(key)
-    if fn is None:
+    seen = cm._memo.setdefault("time_event_instants", {})
+    mkey = (np.asarray(p, dtype=float).tobytes(), float(t0), float(t1))
+    got = seen.get(mkey)
+    if got is not None:
+        return list(got)
+    key = "time_event_exprs"
+    flat_exprs = cm._memo.get(key)
+    if flat_exprs is None:
         dep = resolve_dependent(red.dependent_parameters)
         flat_exprs = []
         for start, period, offsets in specs:
             flat_exprs += [start, period if period is not None else se.Integer(-1)] + list(offsets)
+        flat_exprs = [se.sympify(e) for e in flat_exprs]
         flat_exprs = [e.xreplace({se.Symbol(k): v for k, v in dep.items() if se.Symbol(k) in e.free_symbols})
                       for e in flat_exprs]
-        try:
-            fn = se.Lambdify([se.Symbol(n) for n in red.parameters] or [se.Symbol("_none")], flat_exprs,
-                             backend="lambda")
-        except RuntimeError:
-            fn = False
-        cm._memo[key] = fn
-    values = list(np.asarray(fn(p if len(p) else np.zeros(1)), dtype=float).ravel()) if fn else None
+        cm._memo[key] = flat_exprs
+    values = _exact_values(flat_exprs, list(red.parameters), p, cm.name)
+    times = set()
     pos = 0
-    evaluated = []
     for start, period, offsets in specs:
-        if values is None:
-            break
         n = 2 + len(offsets)
-        chunk = values[pos:pos + n]
+        start, period_v, offs = values[pos], values[pos + 1], values[pos + 2:pos + n]
         pos += n
-        evaluated.append((chunk[0], None if period is None else chunk[1], chunk[2:]))
-
-    specs = evaluated
-    for start, period, offsets in specs:
-        offs = list(offsets)
         if period is None:
             for o in offs:
-                times.add(start + o)
-        elif period > 0:
-            k = int(math.floor((t0 - start) / period)) - 1
-            while start + k * period <= t1:
+                times.add(float(start + o))
+        elif period_v > 0:
+            k = int(math.floor((t0 - start) / period_v)) - 1
+            while start + k * period_v <= t1:
                 for o in offs:
-                    times.add(start + k * period + o)
+                    times.add(float(start + k * period_v + o))
                 k += 1
     scale = max(1.0, abs(t1))
     out = sorted(x for x in times if t0 + 1e-13 * scale < x < t1 - 1e-13 * scale)
@@ -117,6 +150,9 @@ def time_event_times(cm, p: np.ndarray, t0: float, t1: float) -> list:
     for x in out:
         if not merged or x - merged[-1] > 1e-13 * scale:
             merged.append(x)
+    if len(seen) >= 64:
+        seen.clear()
+    seen[mkey] = tuple(merged)
     return merged
 
 

@@ -7,6 +7,7 @@ w(t) = (1/J) * integral of y is checked: a time event located late or early show
 
 import inspect
 import math
+from fractions import Fraction
 
 import numpy as np
 import pytest
@@ -157,12 +158,15 @@ def test_sine():
 
 def pulse_fns(A, width, T, off, t0):
     on = width * T / 100.0
+    t0_, T_, on_ = Fraction(t0), Fraction(T), Fraction(width) * Fraction(T) / 100
 
     def f(t):
-        if t < t0:
+        # on or off in exact arithmetic, as the switching instants are (`pulse_events`)
+        t_ = Fraction(t)
+        if t_ < t0_:
             return off
-        k = math.floor((t - t0) / T)
-        return off + (A if (t - t0) - k * T < on else 0.0)
+        k = math.floor((t_ - t0_) / T_)
+        return off + (A if (t_ - t0_) - k * T_ < on_ else 0.0)
 
     def W(t):
         if t < t0:
@@ -174,11 +178,14 @@ def pulse_fns(A, width, T, off, t0):
 
 
 def pulse_events(width, T, t0, t_end):
-    on = width * T / 100.0
+    """The switching instants: t0 + k T and t0 + k T + width T / 100, each the double nearest to its exact
+    value at the parameters' doubles, as the simulator computes them (docs/modes_and_events.md, "Time
+    events"; exact rational arithmetic here)."""
+    t0_, T_, on_ = Fraction(t0), Fraction(T), Fraction(width) * Fraction(T) / 100
     ev = []
     k = 0
-    while t0 + k * T < t_end:
-        ev += [t0 + k * T, t0 + k * T + on]
+    while t0_ + k * T_ < t_end:
+        ev += [float(t0_ + k * T_), float(t0_ + k * T_ + on_)]
         k += 1
     return [e for e in ev if 0 < e < t_end]
 
