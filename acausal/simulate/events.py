@@ -276,15 +276,17 @@ class HybridRunner:
         self.hybrid = list(cm.runtime.hybrid)
         self.n = cm.numeric.n_states
         self.guard_offsets = []
+        self._ng = [len(h.guard_expressions()) for h in self.hybrid]     # guards and probes per component
         k = 0
-        for h in self.hybrid:
+        for ng in self._ng:
             self.guard_offsets.append(k)
-            k += len(h.guard_expressions())
+            k += ng
         self.n_guards = k
         num = cm.numeric
         self.n_rel = num.n_relations
         self.rel_offset = self.n + num.n_guards                     # in the full output vector
         self.rel_slots = list(range(len(num.discrete_names) - self.n_rel, len(num.discrete_names)))
+        self._rel_slots = np.asarray(self.rel_slots, dtype=np.intp)
         self._gscale = np.zeros(self.n_rel)        # largest |guard| seen, per relation (its round-off scale)
         self.progress = progress
         self.solver_njev = 0       # Jacobian evaluations (analytic or finite differences) and LU factorisations
@@ -302,7 +304,7 @@ class HybridRunner:
         |guard| seen per relation updated first (the relation `skip` keeps its value and its scale)."""
         num = self.ev.num
         new = d.copy()
-        slots = np.asarray(self.rel_slots, dtype=np.intp)
+        slots = self._rel_slots
         g = full[self.rel_offset:self.rel_offset + self.n_rel]
         a = np.abs(g)
         scale = np.asarray(self._gscale, dtype=float)
@@ -338,11 +340,10 @@ class HybridRunner:
         full = self._settled if self._settled is not None else self.ev.full(t, x)
         guards = full[self.n:]
         cand, offered = d.copy(), []
-        for h, off in zip(self.hybrid, self.guard_offsets):
-            k = names.index(h.mode_var)
+        for h, off, ng, k in zip(self.hybrid, self.guard_offsets, self._ng, self._mode_k):
             if d[k] != d0[k]:
                 continue                       # it switched at this instant: its own decision stands
-            new = rest_candidate(h, guards[off:off + len(h.guard_expressions())], d, names)
+            new = rest_candidate(h, guards[off:off + ng], d, names)
             if new is not None:
                 cand[k] = h.labels.index(new)
                 offered.append(Event(t, h.component, h.labels[int(round(d[k]))], new, "at rest"))
@@ -413,14 +414,14 @@ class HybridRunner:
             guards = full[self.n:]
             new_d = self._relations(full, d, skip if it == 0 else None) if self.n_rel else d.copy()
             reinits = {}
-            for hi, (h, off) in enumerate(zip(self.hybrid, self.guard_offsets)):
-                vals = guards[off:off + len(h.guard_expressions())]
+            for hi, (h, off, ng, k) in enumerate(zip(self.hybrid, self.guard_offsets, self._ng, self._mode_k)):
+                vals = guards[off:off + ng]
                 # the guard that fired speaks for its component for the whole iteration, unless the component
                 # has come back to the mode it fired in (then its other conditions sent it back: they decide)
-                back = hi in moved and d[names.index(h.mode_var)] == d_start[names.index(h.mode_var)]
+                back = hi in moved and d[k] == d_start[k]
                 f = fired[1] if (fired is not None and fired[0] == hi and not back) else None
                 init = initial and h.component not in forced       # its start mode was not solvable
-                for event, reinit in decide(h, t, vals, d, new_d, init, names, f, first=it == 0):
+                for event, reinit in decide(h, t, vals, d, new_d, init, names, f, first=it == 0, k=k):
                     changes.append(event)
                     reinits.update(reinit)
                     if event.from_mode != event.to_mode:
@@ -437,6 +438,8 @@ class HybridRunner:
                 # re-initialised and the stages are direct solves (a Newton block starts from the last
                 # solution, so another evaluation could differ by its tolerance)
                 self._settled = full if not reinits and getattr(self, "_direct_stages", False) else None
+                if self._settled is not None:       # where it was taken: the next segment's start can use it
+                    self._settled_key = (t, float(self.ev.W[1]), x.tobytes(), d.tobytes())
                 return d, x, changes
             toggled.update(k for k, s in enumerate(self.rel_slots) if new_d[s] != d[s])
             d = new_d
@@ -575,11 +578,11 @@ class HybridRunner:
         or probes are not finite (a stuck element against a prescribed motion: its constraint torque is a
         division by zero where the loop has no tear to be singular in) is a combination that does not solve."""
         full = self.ev.full(t, x)
-        if np.all(np.isfinite(full)):
+        if np.isfinite(full).all():
             return full
         g = full[self.n:]
         bad = [h.component for h, off in zip(self.hybrid, self.guard_offsets)
-               if not np.all(np.isfinite(g[off:off + len(h.guard_expressions())]))]
+               if not np.isfinite(g[off:off + len(h.guard_expressions())]).all()]
         if not bad:
             return full
         exc = SimulationError(f"Non-finite guards or probes of {', '.join(bad)} at t = {t:.9g} s", t=t)
@@ -706,7 +709,7 @@ class HybridRunner:
         if sol.status == -1:
             raise self._failure(sol, d)
         xl = sol.y[:, -1] if sol.y.size else x
-        if not np.all(np.isfinite(xl)) or (len(xl) and np.max(np.abs(xl) / self.scale) > BLOWUP):
+        if not np.isfinite(xl).all() or (len(xl) and (np.abs(xl) / self.scale).max() > BLOWUP):
             raise self._blowup(float(sol.t[-1]), xl)
         ts, xs = sol.t, sol.y.T
         fired = None
@@ -741,10 +744,10 @@ class HybridRunner:
             return None
         hi, j = gfuns.h[k], gfuns.j[k]
         off = self.guard_offsets[hi]
-        ng = len(self.hybrid[hi].guard_expressions())
+        ng = self._ng[hi]
         slot = self.n + off + j
         self.ev.set_discrete(d)
-        start = self.ev.full(t, x)
+        start = gfuns._full(t, x)           # the guard set-up's evaluation at the segment's start
         band = 1e-12 * max(1.0, float(np.max(np.abs(start[self.n + off:self.n + off + ng]))))
         if abs(start[slot]) > band:
             return None
@@ -937,6 +940,9 @@ class HybridRunner:
         v0s = np.zeros(len(slots))
         rearm = []
         if (self.n_rel or self.hybrid) and x0 is not None:
+            settled = getattr(self, "_settled", None)
+            if settled is not None and self._settled_key == (t0, float(ev.W[1]), x0.tobytes(), d.tobytes()):
+                seen[t0] = settled              # the event iteration's last evaluation is at this start
             start = full(t0, x0)
             sv = start[slots]
             # a mode guard that starts the segment a round-off above 0 (a stuck element held at exactly its

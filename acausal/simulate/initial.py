@@ -200,7 +200,9 @@ def initial_state(cm, ev, x0: dict | None, t0: float) -> np.ndarray:
                      for i in free], dtype=bool)
     xf = x[free].copy()
     if free:
-        xf = gauss_newton(g, xf, goal, max_iter=30, tol=1e-12, weights=np.where(pref, 0.0, 1.0), step_tol=1e-14)
+        if not pref.all():          # (with every free state preferred nothing could move: go on to all of them)
+            xf = gauss_newton(g, xf, goal, max_iter=30, tol=1e-12, weights=np.where(pref, 0.0, 1.0),
+                              step_tol=1e-14)
         if not met(xf, 1e-8):
             xf = gauss_newton(g, x[free], goal, max_iter=30, tol=1e-12, weights=np.ones(len(free)),
                               step_tol=1e-14)

@@ -20,7 +20,7 @@ class ModeValues(dict):
 
 def active_guards(spec, d, discrete_names) -> list:
     """Which guards of `spec` are watched in the mode held in `d`."""
-    m = int(round(d[discrete_names.index(spec.mode_var)]))
+    m = int(round(float(d[discrete_names.index(spec.mode_var)])))
     active = [False] * (len(spec.guards) + len(spec.probes))
     for a, b, g, r, n in spec.transitions:
         if a == m:
@@ -28,16 +28,19 @@ def active_guards(spec, d, discrete_names) -> list:
     return active
 
 
-def decide(spec, t, vals, d, new_d, initial, discrete_names, fired=None, first=True) -> list:
+def decide(spec, t, vals, d, new_d, initial, discrete_names, fired=None, first=True, k=None) -> list:
     """Decide the mode of `spec`'s component at an event instant (writes it into `new_d`).
 
-    `vals` are the component's guard and probe values, `fired` the index of the guard that crossed (if any).
+    `vals` are the component's guard and probe values, `fired` the index of the guard that crossed (if any),
+    `k` the position of its mode variable in `discrete_names` (looked up when not given).
     Returns [(Event, reinit dict)]: empty when the mode stays."""
-    k = discrete_names.index(spec.mode_var)
-    m = int(round(d[k]))
+    if k is None:
+        k = discrete_names.index(spec.mode_var)
+    m = int(round(float(d[k])))
     ng = len(spec.guards)
-    values = ModeValues({name: float(vals[ng + i]) for i, (name, _) in enumerate(spec.probes)})
-    values.guards = [float(x) for x in vals[:ng]]
+    vals = vals.tolist() if isinstance(vals, np.ndarray) else [float(x) for x in vals]
+    values = ModeValues(zip([name for name, _ in spec.probes], vals[ng:]))
+    values.guards = vals[:ng]
     values.fired = None if fired is None else next((n for a, b, g, r, n in spec.transitions if g == fired), None)
     if fired is not None:
         values.guards[fired] = max(values.guards[fired], 0.0) + 1e-300
@@ -92,7 +95,7 @@ def rest_candidate(spec, vals, d, discrete_names):
     hook = getattr(spec.instance, "rest_mode", None)
     if hook is None:
         return None
-    m = int(round(d[discrete_names.index(spec.mode_var)]))
+    m = int(round(float(d[discrete_names.index(spec.mode_var)])))
     ng = len(spec.guards)
     values = ModeValues({name: float(vals[ng + i]) for i, (name, _) in enumerate(spec.probes)})
     values.guards = [float(x) for x in vals[:ng]]

@@ -37,6 +37,7 @@ def _runner():
     r.ev = _SelfContradictingRelation()
     r.hybrid, r.guard_offsets, r.n = [], [], 1
     r.n_rel, r.rel_offset, r.rel_slots, r._gscale = 1, 1, [0], [0.0]
+    r._ng, r._mode_k, r._rel_slots = [], [], np.array([0])      # per component (none) and the relation's slot
     return r
 
 
