@@ -2,8 +2,8 @@
 
     python benchmarks/sweep.py [--cases 1000] [--t-end 0.4] [--workers 2] [--only serial processes cluster]
 
-The DCT driveline in 3rd gear (`acausal.models.dct_driveline`, its RUN settings: BDF, rtol 1e-7,
-max_step 2 ms) takes a 150 N*m throttle tip-in at 0.2 s; the sweep varies the half-shaft stiffness over
+The DCT driveline in 3rd gear (`acausal.models.dct_driveline`, its RUN settings with BDF, as measured
+before RUN moved to RK45: rtol 1e-7, max_step 2 ms) takes a 150 N*m throttle tip-in at 0.2 s; the sweep varies the half-shaft stiffness over
 0.5..1.5 x its placeholder value (`--cases` values, one case each) and records three metrics per case (peak
 half-shaft and dual-mass-flywheel torque, final vehicle speed). It runs
 
@@ -58,6 +58,7 @@ def main(argv=None):
     args = ap.parse_args(argv)
     run = simulate_kwargs(dct_driveline)
     run["t_end"] = args.t_end
+    run["method"] = "BDF"      # the method of the figures in benchmarks/README.md and docs/studies.md (RUN has RK45 now)
     t0 = time.perf_counter()
     cm = ac.compile_model(dct_driveline.model())
     print(f"model {cm.name}: {len(cm.state_names)} states, compiled in {time.perf_counter() - t0:.2f} s"

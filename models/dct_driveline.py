@@ -16,7 +16,10 @@ from acausal.library.blocks import Ramp
 from acausal.library.rotational import IdealGear, Inertia, SpringDamper, Torque
 from acausal.models.params.transmission import TRANSMISSION, Transmission
 
-RUN = dict(t_end=2.0, rtol=1e-7, method="BDF", max_step=2e-3,
+# RK45, not BDF: the model is not stiff at this rtol; in `python benchmarks/run_settings.py --models dct_driveline`
+# RK45 takes a third of BDF's steps (1329 against 4089) with a 13x smaller end-state error (6.0e-7 against 7.8e-6
+# of a tight reference) in a third of the time
+RUN = dict(t_end=2.0, rtol=1e-7, method="RK45", max_step=2e-3,
            x0={"vehicle.w": 10.0 / TRANSMISSION.vehicle.tyre_radius},
            plot=[["engine.w", "input_shaft_inertia.w"], ["half_shaft.tau", "dmf.tau"], ["vehicle.w"]])
 

@@ -103,3 +103,13 @@ def test_event_overhead_phases_on_b4(capsys):
     parts = rows["initial values"][0] + rows["segments"][0] + rows["event instants"][0] + rows["output assembly"][0]
     assert parts <= rows["simulate (whole)"][0]
     assert rows["guard set-up"][0] + rows["kernel call"][0] <= rows["segments"][0]
+
+
+def test_run_settings_script_on_msl_first(capsys):
+    """RUN, then RK45 and BDF with RUN's max_step and without; every setting ends near the tight reference."""
+    rows = _load("run_settings").main(["--models", "msl.first", "--repeat", "1"])
+    labels = [r["setting"] for r in rows]
+    assert labels[0] == "RUN" and len(labels) == len(set(labels)) >= 4
+    assert {lab.split()[0] for lab in labels[1:]} == {"RK45", "BDF"}
+    assert all(r["err"] < 1e-4 and r["event_dev"] == 0.0 and r["steps"] > 0 for r in rows)
+    assert "msl.first" in capsys.readouterr().out
