@@ -9,7 +9,10 @@
   at every segment of a run, memoised or not, they are the guards the per-guard construction of the earlier
   event loop gives (written out here), with the same offsets and the same values;
 * relation values are decided on arrays (`modes.relation_values`): the same values as the scalar rule
-  `modes.relation_value` element by element, including zeros of either sign, round-off-sized guards and NaN.
+  `modes.relation_value` element by element, including zeros of either sign, round-off-sized guards and NaN;
+* a segment's guard set-up and its round-off crossing check reuse the event iteration's last evaluation
+  where it was taken at the segment's start (same instant, state, modes and time midpoint): whole runs are
+  bit-identical to runs where nothing is reused, with fewer evaluations.
 """
 
 from __future__ import annotations
@@ -293,3 +296,35 @@ def test_relation_values_equal_the_scalar_rule():
                            scale=np.array([1.0, 1.0])).tolist() == [1.0, 0.0]
     assert relation_values(np.array([0.0, 0.0]), np.array([1.0, 1.0]), [True, False], initial=True,
                            scale=np.zeros(2)).tolist() == [0.0, 1.0]
+
+
+@pytest.mark.parametrize("name", ["b4", "msl.coupled_clutches", "synchroniser_actuation"])
+def test_reusing_the_event_iterations_evaluation_changes_nothing(name, monkeypatch):
+    if name == "b4":
+        cm, t_end, opts = b4.stick_slip(), 1.0, dict(x0=b4.X0, rtol=1e-6, atol=1e-8)
+    else:
+        cm, t_end, opts = _bundled(name)
+    calls = {"n": 0}
+    from acausal.simulate.evaluator import RhsEvaluator
+    plain_full = RhsEvaluator.full
+
+    def counted(self, t, x):
+        calls["n"] += 1
+        return plain_full(self, t, x)
+    monkeypatch.setattr(RhsEvaluator, "full", counted)
+    reused = ac.simulate(cm, t_end, **opts)
+    n_reused = calls["n"]
+    iterate = HybridRunner._iterate
+
+    def forgetful(self, *a, **k):
+        out = iterate(self, *a, **k)
+        self._settled_key = None             # nothing to reuse
+        return out
+    monkeypatch.setattr(HybridRunner, "_iterate", forgetful)
+    calls["n"] = 0
+    plain = ac.simulate(cm, t_end, **opts)
+    assert np.array_equal(reused.t, plain.t)
+    for s in cm.state_names:
+        assert np.array_equal(reused[s], plain[s])
+    assert [str(e) for e in reused.events] == [str(e) for e in plain.events]
+    assert n_reused < calls["n"]
