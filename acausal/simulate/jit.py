@@ -187,6 +187,16 @@ def _segment_arrays(y0, atol, guards, t_eval):
 _NO_OUTPUT = np.zeros(0)
 
 
+def _capacity(t0, t1, max_step) -> int:
+    """Output rows a kernel call starts with when it records every step: enough for a segment the step limit
+    alone would cut into that many steps (a kernel whose rows run out returns, and is called again with twice
+    as many), at least 512, at most 65536."""
+    span = abs(float(t1) - float(t0))
+    if not (max_step > 0 and np.isfinite(max_step)) or span == 0.0:
+        return 512
+    return int(min(max(512.0, 1.25 * span / float(max_step) + 2.0), 65536.0))
+
+
 class JitSegments:
     """A `solve_segment` stand-in bound to one model evaluator (`RhsEvaluator`): same arguments, same result
     fields. It runs the kernel when every terminal event is a guard of the event loop (with `slot`, `v0`,
@@ -294,7 +304,7 @@ class JitSegments:
         t0, t1 = float(t_span[0]), float(t_span[1])
         y, atol, gk, gv0, gz, gdir, te = _segment_arrays(y0, atol, guards, t_eval)
         n = y.size
-        cap = max(te.size + 1, 1) if te.size else 512
+        cap = max(te.size + 1, 1) if te.size else _capacity(t0, t1, max_step)
         T = np.empty(cap)
         Y = np.empty((cap, n))
         S = np.zeros(6)
@@ -331,7 +341,7 @@ class JitSegments:
         t0, t1 = float(t_span[0]), float(t_span[1])
         y, atol, gk, gv0, gz, gdir, te = _segment_arrays(y0, atol, guards, t_eval)
         n = y.size
-        cap = max(te.size, 1) if te.size else 512
+        cap = max(te.size, 1) if te.size else _capacity(t0, t1, max_step)
         T = np.empty(cap)
         Y = np.empty((cap, n))
         n_out = 0

@@ -105,8 +105,10 @@ def _oscillator():
 
 @pytest.mark.parametrize("n_points", [None, 3001])
 def test_long_segment_closed_form(monkeypatch, n_points):
-    """3000 steps in one segment (more than the kernel's first output buffer of 512 points): the closed form
-    at every output point, and the Python path's points."""
+    """3000 steps in one segment, the kernel's first output buffer held to 64 rows (its rows run out and it is
+    called again, many times): the closed form at every output point, and the Python path's points."""
+    from acausal.simulate import jit as jit_mod
+    monkeypatch.setattr(jit_mod, "_capacity", lambda t0, t1, max_step: 64)
     cm = _oscillator()
     kw = dict(x0={"j.phi": 0.1, "j.w": 0.0}, rtol=1e-9, atol=1e-12, max_step=1e-3)
     if n_points:

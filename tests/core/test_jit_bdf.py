@@ -72,7 +72,9 @@ def _closed_form(t, phi0=0.1, J=0.01, c=100.0, d=0.2):
 def test_long_segment_same_steps_and_closed_form(monkeypatch, n_points):
     """One segment of thousands of steps (the output buffer grows, the kernel resumes its BDF state): the same
     steps, Jacobians and factorisations as the Python BDF (both take the compiled Jacobian), the closed form
-    at every output point."""
+    at every output point. The kernel's first output buffer is held to 64 rows, so it runs out many times."""
+    from acausal.simulate import jit as jit_mod
+    monkeypatch.setattr(jit_mod, "_capacity", lambda t0, t1, max_step: 64)
     cm = _oscillator()
     assert cm.numeric.jac_fun is not None and not cm.numeric.stages
     kw = dict(x0={"j.phi": 0.1, "j.w": 0.0}, rtol=1e-8, atol=1e-11, max_step=2e-3)
