@@ -9,6 +9,7 @@ from __future__ import annotations
 import functools
 
 import os
+import pickle
 
 import numpy as np
 import symengine as se
@@ -88,10 +89,16 @@ class LazyFunction:
 
     It pickles as its compiled function once compiled, else as its expressions (the model cache and
     dask workers): `on_compile`, if set (not pickled), is called after the compile, so the compiled model's
-    cache entry can be written again with the compiled function in it (`acausal.api`)."""
+    cache entry can be written again with the compiled function in it (`acausal.api`).
+
+    The expressions are held as the bytes of their pickle, made once, and compiled from those bytes: a
+    symengine sum or product holds its terms in an order that changes with every pickle round trip (and
+    the compiled function's round-off with it), so a model just compiled, the same model from the cache and
+    a copy sent to a sweep worker would otherwise compile three different Jacobians (on clutch_hydraulics,
+    261 of the values at random points differed, and BDF took 8084 steps fresh and 8674 from the cache)."""
 
     def __init__(self, args, exprs, *, opt=None):
-        self._spec = (list(args), list(exprs), opt)
+        self._spec = (list(args), pickle.dumps(list(exprs), protocol=pickle.HIGHEST_PROTOCOL), opt)
         self._fun = None
         self.on_compile = None
 
@@ -102,8 +109,8 @@ class LazyFunction:
     def compiled(self):
         """The compiled function (compiled now if it is not yet)."""
         if self._fun is None:
-            args, exprs, opt = self._spec
-            self._fun = _lambdify(args, exprs, opt=opt)
+            args, blob, opt = self._spec
+            self._fun = _lambdify(args, pickle.loads(blob), opt=opt)
             self._spec = None
             hook, self.on_compile = self.on_compile, None
             if hook is not None:
