@@ -78,6 +78,15 @@ def applicability(cm) -> str | None:
 
 # -- symengine -> CasADi ------------------------------------------------------------------------------
 
+def _canonical(args) -> list:
+    """The terms of a sum or product in a canonical order: by hash (the same in every process and after a
+    pickle round trip), terms with equal hashes by their text."""
+    keyed = sorted(((hash(a), a) for a in args), key=lambda p: p[0])
+    if any(keyed[i][0] == keyed[i + 1][0] for i in range(len(keyed) - 1)):
+        keyed.sort(key=lambda p: (p[0], str(p[1])))
+    return [a for _, a in keyed]
+
+
 def _converter(ca, env):
     """A memoised symengine -> CasADi SX conversion over the symbols bound in `env` (name -> SX).
 
@@ -116,7 +125,10 @@ def _converter(ca, env):
             out = number(float(e))
         elif kind in nary:
             op = nary[kind]
-            terms = [conv(a) for a in e.args]
+            # in the order of the terms' hashes: symengine's own order of a sum's terms reverses on every
+            # pickle round trip (a model from the cache), their hashes do not, so the graph and its round-off
+            # are the same for a model just compiled and the same model from the cache
+            terms = [conv(a) for a in _canonical(e.args)]
             out = terms[0]
             for a in terms[1:]:
                 out = binary(op, out, a)

@@ -218,7 +218,10 @@ def test_initial_value_targets_move_only_the_states_they_depend_on():
 
 def test_functions_of_the_graph_against_quadrature():
     """A torque built from the functions the CasADi conversion handles, on a free inertia: w(T) is the
-    integral of tau / J, computed independently by quadrature (the kink of Max(t, 0.4) is a time event)."""
+    integral of tau / J, computed independently by quadrature (the kink of Max(t, 0.4) is a time event).
+    At rtol 1e-12: at 1e-10 CVODES's global error at t = 1 is 1e-8 to 2.3e-8 depending on the order in which
+    the graph sums the terms (round-off that moves its step sizes), too close to the bound to say anything
+    about the conversion; at 1e-12 it is 2e-9 in either order."""
     from scipy.integrate import quad
 
     def tau_num(t):
@@ -231,8 +234,34 @@ def test_functions_of_the_graph_against_quadrature():
     src, j = m.add(Torque("src", tau=tau)), m.add(Inertia("j", J=0.5))
     m.connect(src.flange, j.flange_a)
     cm = ac.compile_model(m)
-    res = ac.simulate(cm, 1.0, method="CVODES", x0={"j.w": 0.0, "j.phi": 0.0}, rtol=1e-10, atol=1e-12,
+    res = ac.simulate(cm, 1.0, method="CVODES", x0={"j.w": 0.0, "j.phi": 0.0}, rtol=1e-12, atol=1e-12,
                       t_eval=[0.0, 0.25, 1.0])
     for tk, wk in zip(res.t, res["j.w"]):
         exact = quad(tau_num, 0.0, tk, points=[0.4] if tk > 0.4 else None, epsabs=1e-13)[0] / 0.5
         assert abs(wk - exact) < 1e-8, (tk, wk, exact)
+
+
+def test_fresh_and_cached_models_build_the_same_graph(tmp_path):
+    """MSL ElasticBearing on CVODES: the model just compiled and the same model from the cache give the same
+    run, bit for bit. A sum's terms enter the CasADi graph in the order of their hashes, which a pickle round
+    trip keeps; symengine's own order of them reverses on every round trip (before, the two runs differed in
+    round-off)."""
+    import pickle
+
+    import symengine as se
+    from acausal.cli import simulate_kwargs
+    from acausal.models.msl import elastic_bearing as mod
+    from acausal.simulate.compiled import _canonical
+    a, x, y = se.symbols("a x y")
+    e = a * x + 2 * y + se.sin(a) * x + 0.5
+    back = pickle.loads(pickle.dumps(e))
+    assert list(back.args) != list(e.args) and _canonical(back.args) == _canonical(e.args)
+    fresh = ac.compile_model(mod.model(), cache_dir=tmp_path)
+    cached = ac.compile_model(mod.model(), cache_dir=tmp_path)
+    assert cached.from_cache and not fresh.from_cache
+    opts = simulate_kwargs(mod)
+    t_end = opts.pop("t_end")
+    opts["method"] = "CVODES"
+    r1, r2 = (ac.simulate(cm, t_end, **opts) for cm in (fresh, cached))
+    assert np.array_equal(r1.t, r2.t)
+    assert all(np.array_equal(r1[s], r2[s]) for s in fresh.state_names)
