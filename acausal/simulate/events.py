@@ -189,6 +189,24 @@ def _vector_evaluator(full, guards, *, slots=None, v0s=None, zeros=None):
     return values
 
 
+def _canonical_expr(e):
+    """`e` rebuilt with the terms of every sum and product in the order of their hashes, so that it evaluates
+    in the same order (and to the same round-off) whichever way it was built: symengine's own order of the
+    terms reverses on every pickle round trip, so a re-initialisation such as E_impact = pre(E_impact) +
+    m v^2 / 2 would otherwise differ in its last bits between a model just compiled and the same model from
+    the cache. A node that cannot be rebuilt from its arguments is kept as it is."""
+    import symengine as se
+    if not e.args:
+        return e
+    args = [_canonical_expr(a) for a in e.args]
+    if isinstance(e, (se.Add, se.Mul)):
+        args = sorted(args, key=lambda a: (hash(a), str(a)))
+    try:
+        return e.func(*args)
+    except (TypeError, ValueError, RuntimeError):
+        return e
+
+
 def _same(a, b) -> bool:
     """np.array_equal for two float arrays: same shape and every element equal (NaN differs from itself)."""
     return a.shape == b.shape and bool((a == b).all())
@@ -635,7 +653,8 @@ class HybridRunner:
         fn = memo.get(expr)
         if fn is None:
             syms = sorted(expr.free_symbols, key=lambda s_: s_.name)
-            fn = memo[expr] = (syms, se.Lambdify(syms or [se.Symbol("_")], [expr], backend="lambda"))
+            fn = memo[expr] = (syms, se.Lambdify(syms or [se.Symbol("_")], [_canonical_expr(expr)],
+                                                 backend="lambda"))
         syms, f = fn
         with np.errstate(divide="ignore", invalid="ignore"):
             obs = observed_subset(self.cm, [s_.name for s_ in syms])(Wm, None)
