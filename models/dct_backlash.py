@@ -124,21 +124,17 @@ class TransmittingElastoBacklash(ElastoBacklash):
 class TransmittingBacklashGear(BacklashGear):
     """The 15-DOF tips' held-gear mesh (`BacklashGear`: ideal gear, then the elasto-backlash at the gear's angle)
     with the mesh's contact torque as an output signal, tau_transmitted = -backlash.tau (pinion to gear, drive
-    positive; a function of the contact's deflection and rate, 0 in the gap)."""
+    positive; a function of the contact's deflection and rate, 0 in the gap). The library gear builds the
+    contact from `contact_class` (here `TransmittingElastoBacklash`); this build only connects its output."""
 
     tau_transmitted = Output(unit="N*m", doc="Contact torque of the mesh at the gear's angle, pinion to gear "
                                              "(= -backlash.tau, drive positive)")
 
+    contact_class = TransmittingElastoBacklash
+
     def build(self):
-        gear = self.add(IdealGear("gear", ratio=self.ratio, use_support=self.use_support))
-        contact = self.add(TransmittingElastoBacklash("backlash", c=self.c, d=self.d, b=self.b,
-                                                      phi_rel0=self.phi_rel0))
-        self.connect(self.flange_a, gear.flange_a)
-        self.connect(gear.flange_b, contact.flange_a)
-        self.connect(contact.flange_b, self.flange_b)
-        self.connect(contact.tau_transmitted, self.tau_transmitted)
-        if self.use_support:
-            self.connect(self.support, gear.support)
+        super().build()
+        self.connect(self.components["backlash"].tau_transmitted, self.tau_transmitted)
 
 
 class TransmittingSpringDamper(SpringDamper):

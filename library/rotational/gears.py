@@ -56,9 +56,13 @@ class BacklashGear(Composite, PartialWithSupport):
     b = Parameter(unit="rad", doc="Total backlash seen at flange_b (>= 0)", default=0.0, min=0.0)
     phi_rel0 = Parameter(unit="rad", doc="Unstretched mesh angle", default=0.0)
 
+    #: Class of the mesh contact 'backlash', built with (name, c, d, b, phi_rel0): `ElastoBacklash` or a
+    #: subclass of it (a subclass of this gear may name one with more outputs and connect them in its build).
+    contact_class = ElastoBacklash
+
     def build(self):
         gear = self.add(IdealGear("gear", ratio=self.ratio, use_support=self.use_support))
-        backlash = self.add(ElastoBacklash("backlash", c=self.c, d=self.d, b=self.b, phi_rel0=self.phi_rel0))
+        backlash = self.add(self.contact_class("backlash", c=self.c, d=self.d, b=self.b, phi_rel0=self.phi_rel0))
         self.connect(self.flange_a, gear.flange_a)
         self.connect(gear.flange_b, backlash.flange_a)
         self.connect(backlash.flange_b, self.flange_b)
