@@ -41,6 +41,7 @@ from path_balance import ENGINE_SIDE, PATH_GEARS, external_less_inertia
 T_END = 0.8
 _RUNS = {}
 _MODELS = {}
+_COMPILED = {}
 
 
 def model_of(scenario, backlash, drag=True, meshes=True, mesh_loads=None):
@@ -61,11 +62,22 @@ def run(scenario, backlash, t_end=T_END, drag=True, meshes=True, mesh_loads=None
         m = bl.model(scenario=scenario, backlash=backlash, drag=drag, plant="15dof", meshes=meshes,
                      mesh_loads=mesh_loads, name=shared)
         cm = ac.compile_model(m)
-        res = ac.simulate(cm, t_end, x0=bl.initial_state(scenario, backlash=backlash, drag=drag, plant="15dof",
-                                                         meshes=meshes, mesh_loads=mesh_loads),
-                          **bl.solver_of("15dof"))
-        _RUNS[key], _MODELS[key] = res, m
+        x0 = bl.initial_state(scenario, backlash=backlash, drag=drag, plant="15dof", meshes=meshes,
+                              mesh_loads=mesh_loads)
+        res = ac.simulate(cm, t_end, x0=x0, **bl.solver_of("15dof"))
+        _RUNS[key], _MODELS[key], _COMPILED[key] = res, m, (cm, x0)
     return _RUNS[key]
+
+
+def on_steps_and_midpoints(res, key):
+    """The run of `run(*key)` again, output on its steps and their midpoints (the solver's dense output): the
+    trapezoidal rule of the energy integrals on half the spacing, on the same steps (checked)."""
+    cm, x0 = _COMPILED[key]
+    u = np.unique(res.t)
+    fine = ac.simulate(cm, res.t[-1], x0=x0, t_eval=np.union1d(u, 0.5 * (u[1:] + u[:-1])),
+                       **bl.solver_of("15dof"))
+    assert fine.stats["nsteps"] == res.stats["nsteps"]
+    return fine
 
 
 def on_grid(res, name, grid):
@@ -287,8 +299,23 @@ def test_energy_balance(scenario, backlash, drag, meshes):
     work, stored, lost = energy_terms(res, m)
     scale = abs(work) + abs(stored) + lost
     assert lost > 0 and work != 0
-    # 1e-7 of the energy turnover (0.4-1.8 mJ; the residual is the trapezoidal rule's error, ~0.1 mJ)
-    assert abs(work - stored - lost) <= 1e-7 * scale, (work, stored, lost)
+    # The work and the dissipation are trapezoidal integrals over the output grid (the solver's steps), whose
+    # error is O(h^2): the same run on its steps and midpoints (dense output) has about a quarter of it
+    # (measured ratio 3.9-4.2 without backlash; 2.4-5.7 with it, whose impacts last a few steps), so
+    # q = (r_h - r_h/2) 4/3 estimates it and r_h - q is the balance of the trajectory itself, where a missing
+    # power term would stay. Measured at rtol 1e-6: r_h up to 8.8e-8 of the turnover (tip-out with backlash),
+    # r_h - q from 1e-12 to 4e-9; at rtol 1e-8 r_h - q is below 1e-9 (the solver's error).
+    r_h = work - stored - lost
+    if drag:
+        w2, s2, l2 = energy_terms(on_steps_and_midpoints(res, (scenario, backlash, t_end, drag, meshes)), m)
+        assert s2 == pytest.approx(stored, abs=1e-12 * scale)          # the same trajectory
+        quadrature = (r_h - (w2 - s2 - l2)) * 4 / 3
+        assert abs(r_h - quadrature) <= 1e-8 * scale, (work, stored, lost, quadrature)
+    else:
+        # The long rattle without drag: on the finer output grid the run takes other steps (58 of 19622 at
+        # tip-out) and drifts apart (1.9e-7 of the turnover in the stored energy), so no estimate; the raw
+        # residual, measured 8.5e-9 (tip-in) and 2.1e-8 (tip-out) of the turnover
+        assert abs(r_h) <= 1e-7 * scale, (work, stored, lost)
     own = bl.energy_balance(res, scenario, backlash=backlash)
     assert own["residual"] == pytest.approx(work - stored - lost, abs=1e-7 * scale)
     if drag:
