@@ -52,62 +52,56 @@ def hoist(expr_lists, params: set, start: int = 0):
         po, heavy, ops = info[e]
         return po and not e.is_Atom and not isinstance(e, Boolean) and (heavy or ops >= MIN_OPS)
 
-    def rewrite(e):
-        """e (not parameter-only) with its costly parameter-only parts replaced by slots."""
-        args = e.args
+    def rewrite(e, args):
+        """e (not parameter-only, arguments `args`) with its costly parameter-only parts replaced by slots."""
         if isinstance(e, (se.Add, se.Mul)):
             const = [a for a in args if info[a][0]]
             others = [a for a in args if not info[a][0]]
             rest = [done[a] for a in others]
             if len(const) > 1:
                 group = e.func(*const)          # the parameter-only terms of a sum or product, together
-                _info(group)
+                walk(group, False)
                 if worth(group):
                     return e.func(*([slot(group)] + rest))
-            new_args = [slot(a) if worth(a) else a for a in const] + rest
-            changed = any(n is not a for n, a in zip(new_args, const + others))
-            return e.func(*new_args) if changed else e
+            # rebuilt even when no term changes: the parameter-only terms first, then the others, is the term
+            # order the compiled code evaluates (and rounds) in, the same whichever terms got a slot
+            return e.func(*([slot(a) if worth(a) else a for a in const] + rest))
         new_args = [slot(a) if worth(a) else done[a] for a in args]
         if all(n is a for n, a in zip(new_args, args)):
             return e
         return e.func(*new_args)
 
-    def _info(e):
+    def walk(e, rewriting):
+        """A post-order walk of e: info of every node (parameter-only, heavy, operations) and, `rewriting`,
+        every node that is not parameter-only rewritten once its arguments are (a parameter-only node is
+        hoisted or kept by its parent). A node's arguments are read once (`args` makes new Python objects
+        on every access) and kept on the stack."""
         if e in info:
-            return info[e]
-        stack = [(e, False)]
+            return
+        stack = [(e, None)]
         while stack:
-            node, ready = stack.pop()
+            node, args = stack.pop()
+            if args is None:
+                if node in info:
+                    continue
+                args = node.args
+                if not args:                     # an atom: a number, a constant or a symbol
+                    info[node] = ((not isinstance(node, se.Symbol)) or node in params, False, 0)
+                    done[node] = node
+                    continue
+                stack.append((node, args))
+                stack.extend((a, None) for a in args if a not in info)
+                continue
             if node in info:
                 continue
-            if node.is_Atom:
-                po = (isinstance(node, se.Symbol) and node in params) or not isinstance(node, se.Symbol)
-                info[node] = (po, False, 0)
-                continue
-            if not ready:
-                stack.append((node, True))
-                stack.extend((a, False) for a in node.args if a not in info)
-                continue
-            a_info = [info[a] for a in node.args]
-            info[node] = (all(i[0] for i in a_info), _heavy(node) or any(i[1] for i in a_info),
-                          min(1 + sum(i[2] for i in a_info), 10 ** 6))
-        return info[e]
+            a_info = [info[a] for a in args]
+            po = all(i[0] for i in a_info)
+            info[node] = (po, _heavy(node) or any(i[1] for i in a_info), min(1 + sum(i[2] for i in a_info), 10 ** 6))
+            if rewriting:
+                done[node] = node if po else rewrite(node, args)
 
     def visit(e):
-        _info(e)
-        stack = [(e, False)]
-        while stack:
-            node, ready = stack.pop()
-            if node in done:
-                continue
-            if node.is_Atom or info[node][0]:
-                done[node] = node            # a parameter-only node is hoisted (or kept) by its parent
-                continue
-            if not ready:
-                stack.append((node, True))
-                stack.extend((a, False) for a in node.args if a not in done)
-                continue
-            done[node] = rewrite(node)
+        walk(e, True)
         return slot(e) if worth(e) else done[e]
 
     out = [[visit(e) for e in exprs] for exprs in expr_lists]
