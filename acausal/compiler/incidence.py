@@ -44,15 +44,19 @@ def build_incidence(flat: FlatSystem) -> Incidence:
         syms = [s for s in r.free_symbols if s in unknown_syms]
         for s in syms:
             d = r.diff(s)
-            if d.atoms(se.Derivative):
-                zero = {dv: se.Integer(0) for dv in d.atoms(se.Derivative) if s not in dv.args[0].free_symbols}
-                d = d.xreplace(zero) if zero else d
-            d = tidy(d)
+            special = d.atoms(se.Derivative, se.Piecewise)
+            if special:
+                if d.atoms(se.Derivative):
+                    zero = {dv: se.Integer(0) for dv in d.atoms(se.Derivative)
+                            if s not in dv.args[0].free_symbols}
+                    d = d.xreplace(zero) if zero else d
+                d = tidy(d)
             g = _generic_value(d, point)
             if g is not None:
                 grow[unknown_syms[s]] = g
             dfree = d.free_symbols
-            if s in dfree or _has_nonpolynomial(d, s) or _may_vanish(d):
+            # without a Derivative or a Piecewise (one scan above), the checks below reduce to d == 0
+            if s in dfree or (_has_nonpolynomial(d, s) or _may_vanish(d) if special else d == 0):
                 row[unknown_syms[s]] = None
             else:
                 c = frozenset(unknown_syms[x] for x in dfree if x in unknown_syms)

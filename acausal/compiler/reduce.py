@@ -16,6 +16,7 @@ from .ir import Assign, FlatSystem, LinearBlock, NumericBlock, ReducedSystem, St
 from .symbolic import tidy
 
 T = se.Symbol("t")
+_ZERO = se.Integer(0)
 MAX_SYMBOLIC_TEARS = 4
 
 
@@ -80,8 +81,8 @@ def _solve_linear(r, v, origin):
     a = tidy(r.diff(v))
     if v in a.free_symbols or _relation_atoms(r, {v}):
         return None
-    r0 = r.xreplace({v: se.Integer(0)})
-    if a == 0:
+    r0 = r.xreplace({v: _ZERO})
+    if a == _ZERO:                        # (comparing with the int 0 converts it on every call)
         raise StructurallySingularError(f"Equation {origin} does not determine {v} (its coefficient is 0)")
     return -r0 / a
 

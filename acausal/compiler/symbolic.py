@@ -15,7 +15,7 @@ def tidy(e):
     fixed point (nested ones too)."""
     for _ in range(10):
         new = _tidy_once(e)
-        if new == e:
+        if new is e or new == e:          # `_tidy_once` returns e itself when it has nothing to collapse
             return new
         e = new
     return e
@@ -65,6 +65,8 @@ def safe_diff(expr, sym, *, through_sign: bool = False):
     Non-smooth functions are rewritten by `nonsmooth_rewrite` first when needed; `through_sign` also
     differentiates sign() (to 0 almost everywhere)."""
     d = expr.diff(sym)
+    if not d.atoms(se.Derivative, se.Piecewise):
+        return d                          # the common case: nothing to zero, rewrite or tidy (one scan)
     if d.atoms(se.Derivative):
         # symengine leaves d/dz of Max/Min unevaluated even where z does not occur: those are 0
         zero = {dv: se.Integer(0) for dv in d.atoms(se.Derivative) if sym not in dv.args[0].free_symbols}
