@@ -103,9 +103,12 @@ def _constant_roots(consts, root_of, sign_of, differentiated, used) -> dict:
     """Representative -> value for the classes fixed by an `x = known` equation (none with a differentiated
     member); a second fixing equation stays an equation (reported as redundant)."""
     const_root = {}
+    members_of: dict = {}
+    for m, r in root_of.items():
+        members_of.setdefault(r, []).append(m)
     for v, lst in consts.items():
         r = root_of.get(v, v)
-        members = [m for m in root_of if root_of[m] == r] if v in root_of else [v]
+        members = members_of[r] if v in root_of else [v]
         if any(m in differentiated for m in members) or r in const_root:
             continue
         value, i = lst[0]

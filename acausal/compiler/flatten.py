@@ -16,6 +16,7 @@ from __future__ import annotations
 
 import networkx as nx
 import symengine as se
+from symengine.lib.symengine_wrapper import DictBasic
 import sympy
 
 from ..errors import ConnectError, ModelError, ParameterError
@@ -157,8 +158,10 @@ class _Flattener:
         for local in tpl.parameters + tpl.discrete:
             ren[se.Symbol(local)] = se.Symbol(f"{path}.{local}")
         cls_name = type(comp).__name__
+        # symengine converts a Python dict into its own map on every xreplace call: once per component
+        ren_map = DictBasic(ren)
         for i, r in enumerate(tpl.equations):
-            self.equations.append(FlatEquation(r.xreplace(ren), f"{path}: {cls_name}.equations[{i}]"))
+            self.equations.append(FlatEquation(r.xreplace(ren_map), f"{path}: {cls_name}.equations[{i}]"))
         for start, period, offsets in getattr(comp, "time_events", lambda: [])():
             self.time_events.append(TimeEventSpec(
                 path, _prefix_expr(start, path + ".", path),
@@ -214,13 +217,15 @@ class _Flattener:
                     self.free_ends.append(pth)
                 continue
             self.sets.append(tuple(f"{n[0]}" + ("" if n[1] == "in" else " (inside)") for n in nodes))
-            sub = self.port_graph.subgraph(nodes)
-            for a, b in nx.bfs_edges(sub, nodes[0]):
+            # `nodes` is a whole connected component: searching the graph itself visits the same edges in the
+            # same order as its subgraph view would, without the view's filtering on every step
+            g = self.port_graph
+            for a, b in nx.bfs_edges(g, nodes[0]):
                 org = self.edge_origin.get(frozenset((a, b)), "connect")
                 for f in cls.potentials():
                     self.equations.append(FlatEquation(se.Symbol(f"{a[0]}.{f}") - se.Symbol(f"{b[0]}.{f}"), org,
                                                        "connect"))
-            origins = sorted({self.edge_origin.get(frozenset(e), "connect") for e in sub.edges})
+            origins = sorted({self.edge_origin.get(frozenset(e), "connect") for e in g.edges(nodes)})
             for f in cls.flows():
                 terms = [se.Symbol(f"{n[0]}.{f}") * (1 if n[1] == "in" else -1) for n in nodes]
                 self.equations.append(FlatEquation(se.Add(*terms), "; ".join(origins) + f" (sum of {f})",
@@ -236,7 +241,7 @@ class _Flattener:
             drivers = [n for n in nodes if self.sig_info[n][1] == "driver"]
             driven = [n for n in nodes if self.sig_info[n][1] == "driven"]
             origins = sorted({self.edge_origin.get(frozenset(e), "connect")
-                              for e in self.sig_graph.subgraph(nodes).edges})
+                              for e in self.sig_graph.edges(nodes)})     # a whole component: its edges
             connected.update(n[0] for n in driven)
             if len(drivers) != 1:
                 what = "no output drives" if not drivers else f"{len(drivers)} outputs drive"
