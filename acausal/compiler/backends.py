@@ -153,6 +153,9 @@ class NumpyPrinter:
         self._n_hoisted = 0
 
     def __call__(self, e) -> str:
+        t = type(e)
+        if t is _SYMBOL:               # the most common node, never hoisted: printed without the depth count
+            return self.names[e.name]
         self._depth += 1
         try:
             if self._depth > self.HOIST_DEPTH and e.args and not isinstance(e, se.Symbol):
@@ -165,6 +168,10 @@ class NumpyPrinter:
                 self._n_hoisted += 1
                 self.pre.append(f"{name} = {code}")
                 return name
+            if t is _ADD:              # the same text as `_print`, one call less per node
+                return "(" + " + ".join([self(a) for a in e.args]) + ")"
+            if t is _MUL:
+                return "(" + "*".join([self(a) for a in e.args]) + ")"
             return self._print(e)
         finally:
             self._depth -= 1

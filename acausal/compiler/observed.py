@@ -7,9 +7,17 @@ from __future__ import annotations
 import ast
 import re
 
-from .backends import NumpyPrinter, _Names
+from .backends import NumpyPrinter
 from .ir import Assign, LinearBlock, ReducedSystem
 from .relations import _REL, segment_time
+
+
+class _Identifiers(dict):
+    """Variable name -> identifier v<k>, k in order of first use (a new name gets the next one)."""
+
+    def __missing__(self, n):
+        v = self[n] = f"v{len(self)}"
+        return v
 
 
 def _observed_source(red: ReducedSystem, slots, external, keep, constant, tspecs, rel_map=None,
@@ -18,14 +26,9 @@ def _observed_source(red: ReducedSystem, slots, external, keep, constant, tspecs
 
     `conditions` False: the model has no relation or floor() (`codegen.has_conditions`), nothing to
     rewrite."""
-    ident = {}
-
-    def name_of(n):
-        if n not in ident:
-            ident[n] = f"v{len(ident)}"
-        return ident[n]
-
-    _pr = NumpyPrinter(_Names(name_of))
+    ident = _Identifiers()
+    name_of = ident.__getitem__
+    _pr = NumpyPrinter(ident)
 
     class _Lines(list):
         """Source lines; the temporaries a statement's expression needed go in just before it."""
@@ -85,8 +88,7 @@ def _observed_source(red: ReducedSystem, slots, external, keep, constant, tspecs
         produced.append(k)
     allnames = list(dict.fromkeys(list(slots) + list(red.dependent_parameters) +
                                   [k for k in red.input_bindings if k not in keep] + produced))
-    for n in allnames:
-        lines.append(f"    out[{n!r}] = {name_of(n)}")
+    lines.extend([f"    out[{n!r}] = {name_of(n)}" for n in allnames])     # no temporaries to place
     lines.append("    return out")
     return "\n".join(lines) + "\n", tuple(allnames)
 
