@@ -29,8 +29,24 @@ def test_canonical_expression_is_the_same_after_a_pickle_round_trip():
     assert _canonical_expr(e) == e                                 # the same expression
 
 
+def test_a_sum_evaluates_the_same_after_a_pickle_round_trip_once_canonical():
+    """The evaluation (symengine's interpreter, as for re-initialisations) of a + b + c at 0.1, 0.2, 0.3
+    follows the stored order of the terms: 0.6 one way, 0.6000000000000001 after a pickle round trip. The
+    canonical form gives one value for both."""
+    a, b, c = se.symbols("a b c")
+    e = a + b + c
+    back = pickle.loads(pickle.dumps(e))
+
+    def value(expr):
+        return float(se.Lambdify([a, b, c], [expr], backend="lambda")([0.1, 0.2, 0.3])[0])
+    assert value(e) != value(back)
+    assert value(_canonical_expr(e)) == value(_canonical_expr(back))
+
+
 def test_synchroniser_impact_energy_from_the_cache_is_the_fresh_one(tmp_path):
-    """The synchroniser's impact energy is re-initialised as pre(E_impact) + m v^2 / 2 at each impact."""
+    """The synchroniser's impact energy is re-initialised as pre(E_impact) + m v^2 / 2 at each impact (a sum of
+    two terms, whose order does not change its value: this run guards the whole path, the test above the
+    order)."""
     from acausal.models import synchroniser_engagement as mod
     fresh = ac.compile_model(mod.model(), cache_dir=tmp_path)
     cached = ac.compile_model(mod.model(), cache_dir=tmp_path)
