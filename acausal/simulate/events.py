@@ -18,7 +18,7 @@ from ..errors import ChatteringError, SimulationError
 from .bdf import BDF
 from .crossings import LazyDense, first_crossing, guard_vector
 from .evaluator import time_event_times
-from .compiled import _ProcessLocal
+from .compiled import _ProcessLocal, _canonical
 from .initial import gauss_newton, observed_subset
 from .modes import active_guards, decide, keeps, mode_history, relation_values, rest_candidate
 from .results import Event
@@ -190,17 +190,17 @@ def _vector_evaluator(full, guards, *, slots=None, v0s=None, zeros=None):
 
 
 def _canonical_expr(e):
-    """`e` rebuilt with the terms of every sum and product in the order of their hashes, so that it evaluates
-    in the same order (and to the same round-off) whichever way it was built: symengine's own order of the
-    terms reverses on every pickle round trip, so a re-initialisation such as E_impact = pre(E_impact) +
-    m v^2 / 2 would otherwise differ in its last bits between a model just compiled and the same model from
-    the cache. A node that cannot be rebuilt from its arguments is kept as it is."""
-    import symengine as se
+    """`e` rebuilt with the terms of every sum and product in the canonical order of the CasADi conversion
+    (`compiled._canonical`: by hash), so that it evaluates in the same order (and to the same round-off)
+    whichever way it was built: symengine's own order of the terms reverses on every pickle round trip, so a
+    re-initialisation such as E_impact = pre(E_impact) + m v^2 / 2 would otherwise differ in its last bits
+    between a model just compiled and the same model from the cache. A node that cannot be rebuilt from its
+    arguments is kept as it is."""
     if not e.args:
         return e
     args = [_canonical_expr(a) for a in e.args]
-    if isinstance(e, (se.Add, se.Mul)):
-        args = sorted(args, key=lambda a: (hash(a), str(a)))
+    if type(e).__name__ in ("Add", "Mul"):
+        args = _canonical(args)
     try:
         return e.func(*args)
     except (TypeError, ValueError, RuntimeError):
