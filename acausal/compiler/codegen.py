@@ -24,7 +24,7 @@ from .jacobian import _stage_jacobian, _Zeros
 from .observed import _observed_source
 from .relations import _REL, TMID, Relations, segment_time, segment_time_of
 from .stages import LinearStage, NewtonStage
-from .symbolic import resolve_dependent, safe_diff
+from .symbolic import atoms, resolve_dependent, safe_diff
 
 
 def _knowns(red: ReducedSystem, keep: set) -> dict:
@@ -58,7 +58,7 @@ def has_conditions(red: ReducedSystem) -> bool:
         if not isinstance(e, se.Basic):
             continue
         try:
-            if e.atoms(*_REL, se.floor):
+            if atoms(e, *_REL, se.floor, ordered=False):
                 return True
         except TypeError:
             return True                    # cannot tell: assume it has
@@ -83,7 +83,7 @@ def _substitute(red: ReducedSystem, base: dict, constant: set, tspecs: list, con
         # The substituted values are final (their own conditions on time already rewritten), so only the
         # conditions written in e itself can become new conditions on time: search e, not e substituted.
         try:
-            own = e.atoms(*_REL, se.floor)
+            own = atoms(e, *_REL, se.floor)
         except TypeError:
             return segment_time(e.xreplace(m) if m else e, constant, tspecs)
         e2 = e.xreplace(m) if m else e

@@ -15,7 +15,7 @@ import math
 import symengine as se
 
 from .ir import FlatSystem, Incidence
-from .symbolic import tidy
+from .symbolic import atoms, tidy
 
 
 
@@ -44,10 +44,10 @@ def build_incidence(flat: FlatSystem) -> Incidence:
         syms = [s for s in r.free_symbols if s in unknown_syms]
         for s in syms:
             d = r.diff(s)
-            special = d.atoms(se.Derivative, se.Piecewise)
+            special = atoms(d, se.Derivative, se.Piecewise, ordered=False)
             if special:
-                if d.atoms(se.Derivative):
-                    zero = {dv: se.Integer(0) for dv in d.atoms(se.Derivative)
+                if atoms(d, se.Derivative, ordered=False):
+                    zero = {dv: se.Integer(0) for dv in atoms(d, se.Derivative, ordered=False)
                             if s not in dv.args[0].free_symbols}
                     d = d.xreplace(zero) if zero else d
                 d = tidy(d)
@@ -98,7 +98,7 @@ def _generic_value(d, point: dict):
 
 def _has_nonpolynomial(d, s) -> bool:
     """A derivative that is an unevaluated Derivative object means 'not simply linear'."""
-    return isinstance(d, se.Derivative) or bool(d.atoms(se.Derivative))
+    return isinstance(d, se.Derivative) or bool(atoms(d, se.Derivative, ordered=False))
 
 
 def _may_vanish(d) -> bool:
@@ -106,7 +106,7 @@ def _may_vanish(d) -> bool:
     if d == 0:
         return True
     try:
-        pws = d.atoms(se.Piecewise)
+        pws = atoms(d, se.Piecewise, ordered=False)
     except TypeError:
         return False
     for pw in pws:

@@ -10,6 +10,7 @@ import re
 from .backends import NumpyPrinter
 from .ir import Assign, LinearBlock, ReducedSystem
 from .relations import _REL, segment_time
+from .symbolic import atoms
 
 
 class _Identifiers(dict):
@@ -47,7 +48,7 @@ def _observed_source(red: ReducedSystem, slots, external, keep, constant, tspecs
         e = segment_time(e, constant, tspecs)
         if rel_map:
             try:
-                m = {a: rel_map[a] for a in e.atoms(*_REL) if a in rel_map}
+                m = {a: rel_map[a] for a in atoms(e, *_REL, ordered=False) if a in rel_map}
             except TypeError:
                 m = {}
             if m:

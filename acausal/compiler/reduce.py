@@ -13,7 +13,7 @@ import symengine as se
 
 from ..errors import ModelError, StructurallySingularError
 from .ir import Assign, FlatSystem, LinearBlock, NumericBlock, ReducedSystem, StructuralAnalysis
-from .symbolic import tidy
+from .symbolic import atoms, tidy
 
 T = se.Symbol("t")
 _ZERO = se.Integer(0)
@@ -53,7 +53,7 @@ def time_derivative(expr, der_name, inputs_bound: dict, external: set, origin: s
 def _relation_atoms(r, syms):
     """The relations (conditions of a Piecewise) in `r` that contain one of the symbols `syms`."""
     try:
-        return [a for a in r.atoms(se.StrictLessThan, se.LessThan) if a.free_symbols & syms]
+        return [a for a in atoms(r, se.StrictLessThan, se.LessThan, ordered=False) if a.free_symbols & syms]
     except TypeError:
         return []
 
@@ -138,7 +138,7 @@ def _torn_loop(b, names, residuals, origin_of) -> list:
     origins = tuple(origin_of(e) for e in b.residual_eqs)
     solved = None
     lin = _linear_system(res, tears) if len(tears) == len(res) else None
-    mode_dependent = lin is not None and any(e.atoms(se.Piecewise) for e in lin[0])
+    mode_dependent = lin is not None and any(atoms(e, se.Piecewise, ordered=False) for e in lin[0])
     # a tear in a condition: a symbolic solution would refer to itself; the run-time linear solve reads the
     # relation's value instead
     in_conditions = any(_relation_atoms(r, set(tears)) for r in res)

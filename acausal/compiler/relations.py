@@ -7,6 +7,8 @@ from __future__ import annotations
 
 import symengine as se
 
+from .symbolic import atoms
+
 T = se.Symbol("t")
 TMID = se.Symbol("__t_mid")      # middle of the current integration segment (no time event inside it)
 
@@ -22,10 +24,10 @@ def segment_time(expr, constant: set, specs: list):
     (appended to `specs` as (start, period) pairs of expressions), so they become time events.
     """
     try:
-        atoms = expr.atoms(*_REL, se.floor)
+        found = atoms(expr, *_REL, se.floor)
     except TypeError:
         return expr
-    return segment_time_of(expr, atoms, constant, specs)
+    return segment_time_of(expr, found, constant, specs)
 
 
 def segment_time_of(expr, atoms, constant: set, specs: list):
@@ -71,11 +73,11 @@ class Relations:
 
     def __call__(self, e):
         try:
-            atoms = e.atoms(*_REL)
+            found = atoms(e, *_REL)
         except TypeError:
             return e
         m = {}
-        for a in atoms:
+        for a in found:
             if isinstance(a, (se.Equality, se.Unequality)) or a.free_symbols <= self.constant:
                 continue
             if a not in self.map:

@@ -10,6 +10,59 @@ import symengine as se
 from ..errors import ParameterError
 
 
+def atoms(expr, *types, ordered: bool = True) -> set:
+    """The subexpressions of `expr` (itself included) that are instances of `types`: the set symengine's
+    `expr.atoms(*types)` returns, in the same iteration order (with `ordered=False`, for a caller that only
+    tests or maps what it finds, in any order), without visiting a shared subexpression more than once.
+
+    symengine's own `atoms` recurses into every argument of every node, so it visits a subexpression as
+    often as it is used. An expression that reuses large pieces (a shift controller's torque map, substituted
+    into every command that reads it) can be a few hundred distinct nodes that print as 300 kB of text:
+    there `expr.atoms` takes 0.14 s and this a few milliseconds (benchmarks/README.md, "Cold compile:
+    session 9"). One walk over the distinct nodes finds the matches; the order of the set matters to callers
+    that number what they find (relations, time events), so with two or more matches the set is built as
+    symengine builds it: symengine's own call where no node is shared (then it visits each node once too),
+    else the same construction memoised per node (`_ordered_atoms`)."""
+    if not isinstance(expr, se.Basic):
+        return expr.atoms(*types)          # not a symengine expression: its own atoms, as before
+    seen, found, stack = set(), set(), [expr]
+    shared = False
+    while stack:
+        x = stack.pop()
+        if x in seen:
+            shared = True
+            continue
+        seen.add(x)
+        if isinstance(x, types):
+            found.add(x)
+        stack.extend(x.args)
+    if len(found) < 2 or not ordered:
+        return found
+    return _ordered_atoms(expr, types) if shared else expr.atoms(*types)
+
+
+def _ordered_atoms(expr, types) -> set:
+    """symengine's `atoms` construction (a node's set: the node if it is of `types`, then each argument's set
+    added in order), computed once per distinct node."""
+    memo = {}
+    stack = [(expr, False)]
+    while stack:
+        x, ready = stack.pop()
+        if x in memo:
+            continue
+        if ready:
+            found = set()
+            if isinstance(x, types):
+                found.add(x)
+            for a in x.args:
+                found.update(memo[a])
+            memo[x] = found
+        else:
+            stack.append((x, True))
+            stack.extend((a, False) for a in x.args if a not in memo)
+    return memo[expr]
+
+
 def tidy(e):
     """Collapse Piecewise expressions whose branches are all equal (symengine's diff leaves them), to a
     fixed point (nested ones too)."""
@@ -23,7 +76,7 @@ def tidy(e):
 
 def _tidy_once(e):
     try:
-        pws = e.atoms(se.Piecewise)
+        pws = atoms(e, se.Piecewise, ordered=False)
     except TypeError:
         return e
     m = {}
@@ -39,16 +92,16 @@ def nonsmooth_rewrite(expr, *, sign: bool = False, max_depth: int = 8):
     differentiation applies (almost everywhere: |u|' = sign(u) u' away from u = 0)."""
     for _ in range(max_depth):
         rew = {}
-        for a in expr.atoms(se.Abs):
+        for a in atoms(expr, se.Abs, ordered=False):
             u = a.args[0]
             rew[a] = se.Piecewise((u, se.Ge(u, 0)), (-u, True))
-        for a in expr.atoms(se.Max, se.Min):
+        for a in atoms(expr, se.Max, se.Min, ordered=False):
             if len(a.args) == 2:
                 u, v = a.args
                 rel = se.Ge(u, v) if isinstance(a, se.Max) else se.Le(u, v)
                 rew[a] = se.Piecewise((u, rel), (v, True))
         if sign:
-            for a in expr.atoms(se.Function):
+            for a in atoms(expr, se.Function, ordered=False):
                 if type(a).__name__ == "sign":
                     u = a.args[0]
                     rew[a] = se.Piecewise((se.Integer(1), se.Gt(u, 0)), (se.Integer(-1), se.Lt(u, 0)),
@@ -65,16 +118,19 @@ def safe_diff(expr, sym, *, through_sign: bool = False):
     Non-smooth functions are rewritten by `nonsmooth_rewrite` first when needed; `through_sign` also
     differentiates sign() (to 0 almost everywhere)."""
     d = expr.diff(sym)
-    if not d.atoms(se.Derivative, se.Piecewise):
+    special = atoms(d, se.Derivative, se.Piecewise, ordered=False)
+    if not special:
         return d                          # the common case: nothing to zero, rewrite or tidy (one scan)
-    if d.atoms(se.Derivative):
+    derivatives = [a for a in special if isinstance(a, se.Derivative)]
+    if derivatives:
         # symengine leaves d/dz of Max/Min unevaluated even where z does not occur: those are 0
-        zero = {dv: se.Integer(0) for dv in d.atoms(se.Derivative) if sym not in dv.args[0].free_symbols}
+        zero = {dv: se.Integer(0) for dv in derivatives if sym not in dv.args[0].free_symbols}
         if zero:
             d = d.xreplace(zero)
-    if d.atoms(se.Derivative):
+            derivatives = atoms(d, se.Derivative, ordered=False)
+    if derivatives:
         d = nonsmooth_rewrite(expr, sign=through_sign).diff(sym)
-        if d.atoms(se.Derivative):
+        if atoms(d, se.Derivative, ordered=False):
             return None
     return tidy(d)
 

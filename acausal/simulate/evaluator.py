@@ -12,7 +12,7 @@ import numpy as np
 import symengine as se
 
 from ..compiler.stages import LinearStage
-from ..compiler.symbolic import resolve_dependent
+from ..compiler.symbolic import atoms, resolve_dependent
 from ..errors import ModelError, ParameterError
 
 
@@ -83,7 +83,7 @@ def _exact_values(exprs, names, p, model: str) -> list:
     subs = {se.Symbol(n): _exact(float(v)) for n, v in zip(names, p)}
     out = []
     for e in exprs:
-        floats = e.atoms(se.RealDouble)
+        floats = atoms(e, se.RealDouble, ordered=False)
         if floats:              # at the same time as the parameters: a double next to an exact number rounds
             v = e.xreplace({**subs, **{f: _exact(float(f)) for f in floats}})
         else:

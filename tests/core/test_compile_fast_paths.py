@@ -4,6 +4,11 @@
 checked against sympy's differentiation at random points, on both sides of that test (plain expressions,
 Piecewise, Max/Abs). `build_incidence` decides "solvable for v" from the derivative in one scan when it has no
 Piecewise or Derivative: checked on equations whose answer is derived by hand.
+`atoms` (`acausal.compiler.symbolic`) finds what symengine's `expr.atoms` finds while visiting each distinct
+subexpression once: checked against symengine's own call (the same set, iterated in the same order, since
+relations and time events are numbered in that order) on expressions that share subexpressions and on every
+expression of four bundled models, and, where symengine's call would walk 2**40 paths, against the answer
+known by construction.
 """
 
 from __future__ import annotations
@@ -15,7 +20,7 @@ import sympy
 
 from acausal.compiler.incidence import build_incidence
 from acausal.compiler.ir import FlatEquation, FlatSystem, VarInfo
-from acausal.compiler.symbolic import safe_diff
+from acausal.compiler.symbolic import atoms, safe_diff
 
 x, y, a = se.symbols("x y a")
 
@@ -74,3 +79,62 @@ def test_incidence_solvability_by_hand():
     g = inc.generic
     assert g[1][i["v"]] == pytest.approx(1.0)
     assert g[0][i["v"]] > 0.6 and g[0][i["v"]] < 1.6    # w at the generic point, in [0.6, 1.6)
+
+
+# -- atoms: symengine's atoms without re-walking shared subexpressions ---------------------------------------------
+
+def _nested(levels):
+    """e_0 = Piecewise((x, x < a), (y, True)), e_k = Piecewise((e_(k-1) + x, x < k), (e_(k-1) * y, True)): each
+    level uses the one below twice, so the expression has `levels + 1` Piecewise nodes but 2**levels paths to
+    the innermost one."""
+    e = se.Piecewise((x, se.Lt(x, a)), (y, True))
+    for k in range(1, levels + 1):
+        e = se.Piecewise((e + x, se.Lt(x, k)), (e * y, True))
+    return e
+
+
+_KINDS = [(se.Piecewise,), (se.StrictLessThan, se.LessThan), (se.Derivative, se.Piecewise), (se.Symbol,),
+          (se.Abs,), (se.Max, se.Min), (se.Function,), (se.RealDouble,), (se.floor,)]
+
+
+def test_atoms_of_a_shared_subexpression_by_construction():
+    """40 levels: 2**40 paths, which symengine's own atoms walks one by one; the answer is known by construction."""
+    e = _nested(40)
+    pws = atoms(e, se.Piecewise)
+    assert len(pws) == 41
+    assert {p.args[1] for p in pws} == {se.Lt(x, a)} | {se.Lt(x, k) for k in range(1, 41)}
+    assert atoms(e, se.StrictLessThan, ordered=False) == {se.Lt(x, a)} | {se.Lt(x, k) for k in range(1, 41)}
+    assert atoms(e, se.Symbol) == {x, y, a}
+    assert atoms(e, se.Abs) == set()
+
+
+@pytest.mark.parametrize("levels", [0, 3, 9])
+def test_atoms_is_symengines_set_in_its_order_on_shared_expressions(levels):
+    e = _nested(levels)
+    d = e.diff(x)
+    for expr in (e, d, se.Max(e, d) + se.Abs(e - y) * se.floor(d)):
+        for kinds in _KINDS:
+            assert list(atoms(expr, *kinds)) == list(expr.atoms(*kinds))
+            assert atoms(expr, *kinds, ordered=False) == expr.atoms(*kinds)
+
+
+@pytest.mark.parametrize("name", ["msl.backlash", "dct_shift", "clutch_hydraulics", "synchroniser_engagement"])
+def test_atoms_is_symengines_set_in_its_order_on_model_expressions(name):
+    """Every expression of a bundled model's reduced system (assignments, blocks, guards), every kind the
+    compiler searches for: the same set as symengine's atoms, iterated in the same order (the order in which
+    relations and time events are numbered)."""
+    import importlib
+
+    import acausal as ac
+    red = ac.compile_model(importlib.import_module("acausal.models." + name).model()).reduced
+    exprs = []
+    for it in list(red.rhs_items) + list(red.observed_items):
+        exprs += [it.expr] if hasattr(it, "expr") else list(getattr(it, "A", ())) + list(getattr(it, "b", ()))
+        exprs += list(getattr(it, "residuals", ()))
+    for h in red.hybrid:
+        exprs += list(h.guard_expressions())
+    exprs = [e for e in exprs if isinstance(e, se.Basic)]
+    assert len(exprs) > 20
+    for e in exprs:
+        for kinds in _KINDS:
+            assert list(atoms(e, *kinds)) == list(e.atoms(*kinds))
