@@ -1,15 +1,23 @@
-"""Where the cold compile of the chain goes, per compiler pass, and how each pass grows with N.
+"""Where the cold compile of the chain goes, per compiler pass, and how each pass grows with N; the cold compile
+of bundled models.
 
     python benchmarks/compile_profile.py [--sizes 250 500 1000] [--cprofile 1000] [--top 25]
+    python benchmarks/compile_profile.py --models dct_shift dct_shift_15dof dct_shift_15dof:backlash=1.0
 
 For each N: `compile_model` of the B1 chain (`benchmarks/chain.py`'s `build_chain`) into a fresh cache
 directory: wall and CPU time of the whole compile, the CPU time of every pass (the pass functions of
-`acausal.api` wrapped with `time.process_time` in this process only: flatten, aliases, incidence, structure,
-reduce, codegen, cache_store), then a compile from that cache (wall). CPU time is the figure to compare on a
+`acausal.api` wrapped with `time.process_time` in this process only: signature (the cache key: every
+component's equation template), flatten, aliases, incidence, structure, reduce, codegen, cache_store), then a compile from that cache (wall). CPU time is the figure to compare on a
 machine shared with other jobs: their load inflates wall times, not this process's CPU time. Then the growth
 exponent of each pass between consecutive sizes, log(t2 / t1) / log(N2 / N1): about 1 for a linear pass, 2 for
 a quadratic one. With ``--cprofile N`` the top functions of one cold compile at that N by own time and by
 cumulative time (cProfile roughly doubles the times; read the shares, not the figures).
+
+``--models``: bundled models (`acausal.models.NAME`, built by `model()`; ``NAME:key=value,...`` passes
+keyword options, values as Python literals), each compiled cold (a fresh cache directory) in a process of its
+own, after the same warm-up compile, so that no model reuses another's component templates: CPU time of the
+whole compile and of every pass, the numbers of states and relations, and the wall time of a compile from that
+cache.
 """
 
 from __future__ import annotations
@@ -28,8 +36,8 @@ ROOT = Path(__file__).resolve().parent.parent
 if str(ROOT) not in sys.path:
     sys.path.insert(0, str(ROOT))
 
-PASSES = ("flatten", "aliases", "incidence", "structure", "reduce", "codegen", "cache_store")
-_WRAPPED = {"flatten": "flatten", "aliases": "eliminate_aliases", "incidence": "build_incidence",
+PASSES = ("signature", "flatten", "aliases", "incidence", "structure", "reduce", "codegen", "cache_store")
+_WRAPPED = {"signature": "template_signature", "flatten": "flatten", "aliases": "eliminate_aliases", "incidence": "build_incidence",
             "structure": "analyze_structure", "reduce": "reduce_system", "codegen": "generate"}
 CPU: dict = {}
 
@@ -68,16 +76,75 @@ def one_compile(N):
     return cold, cold_cpu, cached, passes
 
 
+def _model_spec(spec):
+    """`NAME:key=value,...` -> (NAME, {key: value})."""
+    import ast
+    name, _, opts = spec.partition(":")
+    kwargs = {}
+    for item in filter(None, opts.split(",")):
+        key, _, value = item.partition("=")
+        kwargs[key.strip()] = ast.literal_eval(value.strip())
+    return name, kwargs
+
+
+def one_model(spec):
+    """The cold compile of one bundled model in this (warmed) process, as a dict."""
+    import importlib
+
+    import acausal as ac
+    name, kwargs = _model_spec(spec)
+    build = importlib.import_module("acausal.models." + name).model
+    model = build(**kwargs)
+    CPU.clear()
+    with tempfile.TemporaryDirectory() as tmp:
+        t0, c0 = time.perf_counter(), time.process_time()
+        cm = ac.compile_model(model, cache=True, cache_dir=tmp)
+        cold, cold_cpu = time.perf_counter() - t0, time.process_time() - c0
+        passes = dict(CPU)
+        model = build(**kwargs)
+        t0 = time.perf_counter()
+        ac.compile_model(model, cache=True, cache_dir=tmp)
+        cached = time.perf_counter() - t0
+    return {"model": spec, "wall": cold, "cpu": cold_cpu, "cached": cached, "passes": passes,
+            "states": cm.numeric.n_states, "relations": cm.numeric.n_relations}
+
+
+def _models(specs):
+    import json
+    import os
+    import subprocess
+    print(f"cold compile of bundled models (fresh cache dir, one process each), load average "
+          f"{os.getloadavg()[0]:.2f}; CPU [s] of the compile and per pass, wall [s] from the cache")
+    print(f"{'model':<36} {'states':>6} {'rel':>4} {'CPU':>7} " + " ".join(f"{p:>11}" for p in PASSES)
+          + f" {'cached':>7}")
+    for spec in specs:
+        out = subprocess.run([sys.executable, __file__, "--one-model", spec], capture_output=True, text=True,
+                             check=True).stdout
+        r = json.loads(out.strip().splitlines()[-1])
+        tm = r["passes"]
+        print(f"{spec:<36} {r['states']:6d} {r['relations']:4d} {r['cpu']:7.2f} "
+              + " ".join(f"{tm.get(p, float('nan')):11.3f}" for p in PASSES) + f" {r['cached']:7.3f}", flush=True)
+
+
 def main(argv=None):
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--sizes", type=int, nargs="+", default=[250, 500, 1000])
     ap.add_argument("--cprofile", type=int, default=None, metavar="N")
     ap.add_argument("--top", type=int, default=25)
+    ap.add_argument("--models", nargs="+", default=None, metavar="NAME[:key=value,...]")
+    ap.add_argument("--one-model", default=None, help=argparse.SUPPRESS)
     args = ap.parse_args(argv)
+    if args.models:
+        _models(args.models)
+        return
     import os
     import acausal  # noqa: F401  (import time is not part of the compile figures)
     _instrument()
     one_compile(10)                                         # warm the process (LLVM, symengine, imports)
+    if args.one_model:
+        import json
+        print(json.dumps(one_model(args.one_model)))
+        return
     print(f"cold compile of the chain (fresh cache dir), load average {os.getloadavg()[0]:.2f}; "
           "wall and CPU [s] of the compile, CPU [s] per pass, wall [s] from the cache")
     print(f"{'N':>6} {'wall':>7} {'CPU':>7} " + " ".join(f"{p:>11}" for p in PASSES) + f" {'cached':>7}")

@@ -207,6 +207,15 @@ def _canonical_expr(e):
         return e
 
 
+def _fired_index(sol):
+    """The index of the event function that ended a segment (the compiled segments say it; else the first
+    with an event instant), None if none."""
+    k = getattr(sol, "fired_index", None)
+    if k is None:
+        k = next((i for i, tt in enumerate(sol.t_events) if len(tt)), None)
+    return k
+
+
 def _same(a, b) -> bool:
     """np.array_equal for two float arrays: same shape and every element equal (NaN differs from itself)."""
     return a.shape == b.shape and bool((a == b).all())
@@ -236,15 +245,23 @@ class _GuardSet:
     Python solvers, whose `_Guard` objects are built only when one is asked for; and the same guards as the
     arrays `arrays` = (slots, v0s, zeros, directions), int64 / float64, which the compiled segment kernels
     read directly (`jit.JitSegments`). `h`, `j`: each guard's component index and guard number (or "rel"
-    and the relation number); `values`: their shared evaluator (`_vector_evaluator`)."""
+    and the relation number); `values`: their shared evaluator (`_vector_evaluator`), given, or built by
+    `make_values()` when first asked for (the compiled kernels never ask)."""
 
-    __slots__ = ("_full", "arrays", "h", "j", "values", "others", "_n", "_items")
+    __slots__ = ("_full", "arrays", "h", "j", "_values", "_make_values", "others", "_n", "_items")
 
-    def __init__(self, full, arrays, h, j, values, others=()):
-        self._full, self.arrays, self.h, self.j, self.values = full, arrays, h, j, values
+    def __init__(self, full, arrays, h, j, values, others=(), make_values=None):
+        self._full, self.arrays, self.h, self.j = full, arrays, h, j
+        self._values, self._make_values = values, make_values
         self.others = list(others)
         self._n = len(arrays[0])
         self._items = None
+
+    @property
+    def values(self):
+        if self._values is None and self._make_values is not None:
+            self._values = self._make_values()
+        return self._values
 
     @property
     def n_terminal(self) -> int:
@@ -273,7 +290,8 @@ class _GuardSet:
     def __add__(self, more):
         """The same guards (the same objects, where they were built) with the event functions `more`
         appended to `others`."""
-        out = _GuardSet(self._full, self.arrays, self.h, self.j, self.values, self.others + list(more))
+        out = _GuardSet(self._full, self.arrays, self.h, self.j, self._values, self.others + list(more),
+                        make_values=self._make_values)
         if self._items is not None:
             out._items = self._items[:self._n] + out.others
         return out
@@ -728,20 +746,21 @@ class HybridRunner:
         if sol.status == -1:
             raise self._failure(sol, d)
         xl = sol.y[:, -1] if sol.y.size else x
-        if not np.isfinite(xl).all() or (len(xl) and (np.abs(xl) / self.scale).max() > BLOWUP):
+        # not finite (the largest scaled magnitude is then NaN or inf), or beyond the blow-up bound
+        if len(xl) and not (np.abs(xl) / self.scale).max() <= BLOWUP:
             raise self._blowup(float(sol.t[-1]), xl)
         ts, xs = sol.t, sol.y.T
         fired = None
         if sol.status == 1:
             # terminal event: the crossing point
-            k_ev = next(i for i, tt in enumerate(sol.t_events) if len(tt))
+            k_ev = _fired_index(sol)
             t_hit = float(sol.t_events[k_ev][0])
             fired = (gfuns.h[k_ev], gfuns.j[k_ev])
             if te is not None:
                 keep = ts < t_hit
                 ts, xs = ts[keep], xs[keep]
-            ts = np.append(ts, t_hit)
-            xs = np.vstack([xs, sol.y_events[k_ev][0]])
+            ts = np.concatenate((ts, (t_hit,)))
+            xs = np.concatenate((xs, sol.y_events[k_ev][0][None, :]))
         self._record(ts, xs, d, tmid)
         t, x = float(ts[-1]), xs[-1].copy()
         if self.progress:
@@ -758,7 +777,7 @@ class HybridRunner:
         (the steps or output points up to the crossing) decide: all within the band, the crossing is
         spurious."""
         moved = getattr(self, "_moved", ())
-        k = next((i for i, tt in enumerate(sol.t_events) if len(tt)), None)
+        k = _fired_index(sol) if moved else None
         if not moved or k is None or k >= gfuns.n_terminal or gfuns.h[k] not in moved:
             return None
         hi, j = gfuns.h[k], gfuns.j[k]
@@ -1006,11 +1025,11 @@ class HybridRunner:
                       np.concatenate([arrays[2], np.full(len(idx), 1e-300)]),
                       np.concatenate([arrays[3], np.full(len(idx), -1.0)]))
             hs, js = list(hs) + ["rearm"] * len(idx), list(js) + idx
-            slots, v0s = arrays[0].astype(np.intp), arrays[1]
-            values = _vector_evaluator(full, None, slots=slots, v0s=v0s, zeros=arrays[2])
+            slots, v0s, zeros = arrays[0].astype(np.intp), arrays[1], arrays[2]
         else:
-            values = _vector_evaluator(full, None, slots=slots, v0s=v0s, zeros=plan["zero"])
-        return _GuardSet(full, arrays, hs, js, values)
+            zeros = plan["zero"]
+        return _GuardSet(full, arrays, hs, js, None,
+                         make_values=lambda: _vector_evaluator(full, None, slots=slots, v0s=v0s, zeros=zeros))
 
     def _draw_progress(self, t, t0, t1):
         frac = (t - t0) / (t1 - t0) if t1 > t0 else 1.0

@@ -30,6 +30,7 @@ import numpy as np
 from ..compiler.backends import compiled_function
 from ..compiler.jacobian import StageJacobian
 from ..compiler.stages import LinearStage
+from .compiled import _ProcessLocal
 from .segment import SegmentResult, solve_segment
 
 _KERNELS = None
@@ -100,7 +101,18 @@ def _address(f):
 
 def _model_arrays(cm):
     """(fin, st, st_k, st_off, st_slots, keep): the kernel's description of the model's functions (keep: the
-    compiled functions whose addresses these are; they must outlive every call)."""
+    compiled functions whose addresses these are; they must outlive every call). Memoised on the compiled
+    model for this process (addresses do not travel: a sweep worker's unpickled model makes its own)."""
+    memo = cm._memo.get("kernel_arrays")
+    if memo is None:
+        memo = cm._memo["kernel_arrays"] = _ProcessLocal()
+    got = memo.get("arrays")
+    if got is None:
+        got = memo["arrays"] = _build_model_arrays(cm)
+    return got
+
+
+def _build_model_arrays(cm):
     num = cm.numeric
     keep = [num.final] + [s.Ab for s in num.stages]
     fp, fu = _address(num.final)
@@ -248,6 +260,7 @@ class JitSegments:
         none, none_y = np.zeros(0), np.zeros((0, len(y0)))
         t_events = [none] * len(events)
         y_events = [none_y] * len(events)
+        k = None
         if status == 1:
             k = fired if arrays is not None else events.index(guards[fired])
             t_events[k] = np.array([t_hit])
@@ -256,6 +269,7 @@ class JitSegments:
                    1: "A termination event occurred.",
                    -1: "Required step size is less than spacing between numbers."}[status]
         res = SegmentResult(T, Y, t_events, y_events, status, message, nfev)
+        res.fired_index = k                      # the event function that ended the segment (None: none)
         if bdf:
             res.njev, res.nlu = got[8], got[9]
         return res
