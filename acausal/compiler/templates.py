@@ -11,6 +11,8 @@ from __future__ import annotations
 
 import hashlib
 import inspect
+import sys
+from pathlib import Path
 
 import symengine as se
 import sympy
@@ -27,6 +29,7 @@ from .ir import Template
 _TEMPLATES: dict = {}
 #: component class -> hash of its source and its bases' sources
 _SOURCE_HASH: dict = {}
+_MODULE_HASH: dict = {}
 
 
 def _local_variables(comp: Component) -> dict:
@@ -80,13 +83,36 @@ def full_name(local: str, path: str) -> str:
     return "der(" * depth + f"{path}.{local}" + ")" * depth
 
 
+def _module_source_hash(module_name: str) -> str | None:
+    """Hash of the source file of an imported module (read once per process), None when it has no `.py` file
+    (a class defined in a notebook cell or at the prompt)."""
+    if module_name in _MODULE_HASH:
+        return _MODULE_HASH[module_name]
+    h = None
+    path = getattr(sys.modules.get(module_name), "__file__", None)
+    if path and path.endswith(".py"):
+        try:
+            h = hashlib.sha256(Path(path).read_bytes()).hexdigest()
+        except OSError:
+            h = None
+    _MODULE_HASH[module_name] = h
+    return h
+
+
 def _class_source_hash(cls) -> str:
-    """Hash of the source of a component class and its bases (time events, decide logic, declarations)."""
+    """Hash of the source of a component class and its bases (time events, decide logic, declarations): for
+    a class from a module file, the whole file's text and the class's name (any edit of the file, its helper
+    functions included, gives a new hash; reading a file costs less than `inspect.getsource`, which parses the
+    module to find the class); else the class's own source, where Python can find it."""
     h = _SOURCE_HASH.get(cls)
     if h is None:
         m = hashlib.sha256()
         for k in cls.__mro__:
             if k.__module__.startswith(("acausal.lang", "builtins")):
+                continue
+            file_hash = _module_source_hash(k.__module__)
+            if file_hash is not None:
+                m.update(f"{k.__module__}:{k.__qualname__}:{file_hash}".encode())
                 continue
             try:
                 m.update(inspect.getsource(k).encode())

@@ -26,16 +26,9 @@ from ..compiler.ir import Assign, LinearBlock, NumericBlock
 from ..compiler.relations import TMID
 from ..compiler.symbolic import resolve_dependent
 from ..errors import ModelError, SimulationError
+from .memo import ProcessLocal as _ProcessLocal
 
 _DEFAULT_POINTS = 501
-
-
-class _ProcessLocal(dict):
-    """A memo that does not travel: pickled empty (CasADi graphs cannot be pickled without a context, and a
-    sweep worker rebuilds its own once)."""
-
-    def __reduce__(self):
-        return (_ProcessLocal, ())
 
 
 def _memo(cm) -> dict:

@@ -30,7 +30,7 @@ import numpy as np
 from ..compiler.backends import compiled_function
 from ..compiler.jacobian import StageJacobian
 from ..compiler.stages import LinearStage
-from .compiled import _ProcessLocal
+from .memo import ProcessLocal as _ProcessLocal
 from .segment import SegmentResult, solve_segment
 
 _KERNELS = None
