@@ -5,12 +5,12 @@ Checks: with zero backlash the model reproduces the plain model with the rigid g
 while the powertrain is quasi-static, and afterwards within the phase drift the contacts' extra compliance
 causes, bounded from the hand-derived shift of the shuffle frequency); with backlash, every contact of the
 engaged path is lost near the instant the plain model's path torque changes sign and regained on the other
-flank during tip-in and tip-out; the impact torque grows with the backlash size (zero, 1 and 2 x nominal in CI,
-the record's three sizes slow; one compiled model through ac.sweep); the energy balance of every run (engine
-work = kinetic, spring and potential energy change + dissipation), computed here from the record and the signals;
-the shuffle frequency against the natural frequency of the undamped lumped driveline written out here from the
-record; the 3-4 shift with backlash; typed errors. Slow: the full shift with its shift-quality metrics, the
-record's three backlash sizes, the full-length tip-in and tip-out without drag (their energy balance).
+flank during tip-in and tip-out; the impact torque grows with the backlash size (zero and the record's three
+sizes, 0.5, 1 and 2 x nominal; one compiled model through ac.sweep); the energy balance of every run (engine
+work = kinetic, spring and potential energy change + dissipation), computed here from the record and the signals,
+the full-length tip-in and tip-out without drag included; the shuffle frequency against the natural frequency of
+the undamped lumped driveline written out here from the record; the 3-4 shift with backlash, and the full shift
+against the plain shift (shift-quality metrics, lock-up speed, clunk); typed errors.
 
 Drag (the default, drag=True, as dct_shift_control): every check above runs with the drag elements (the zero-
 backlash comparison with drag on both sides, the energy balance with the drag elements' loss power); the idle
@@ -43,7 +43,7 @@ def run(scenario, backlash, t_end=None, drag=True):
     values (the throttle levels, the contacts' b and flank offsets: runtime parameters), and the compile cache
     keys a model by its structure and name, not its values: every one is compiled under the name of
     `model(scenario='tip_out', backlash=1.0, drag=drag)` (the model `backlash_study` compiles), so that one
-    compiled model serves all of them (one compilation of about 25 s instead of four). The run is then what
+    compiled model serves all of them (one compilation instead of four). The run is then what
     `bl.simulate` does: the model's own parameter values (`test_runs_carry_their_own_parameter_values`), its
     quasi-static x0, bl.SOLVER. The shift and the plain models are compiled under their own names."""
     key = (scenario, backlash, t_end, drag)
@@ -211,11 +211,11 @@ def test_contact_is_lost_and_regained(scenario, final_flank):
 
 
 # -- impact torque against backlash size ----------------------------------------------------------------------------
-# CI: the nominal and the doubled backlash, with the zero-backlash run as the third point of the growth; slow: the
-# record's three sizes (0.5, 1, 2), the same checks
-@pytest.mark.parametrize("sizes", [(1.0, 2.0), pytest.param((0.5, 1.0, 2.0), marks=pytest.mark.slow)],
-                         ids=["1-2", "0.5-1-2"])
-def test_impact_torque_grows_with_backlash(sizes):
+def test_impact_torque_grows_with_backlash():
+    """The record's three sizes (0.5, 1 and 2 x nominal) through one sweep, with the zero-backlash run as the
+    first point of the growth."""
+    sizes = (0.5, 1.0, 2.0)
+
     def residual(res):
         work, stored, lost = energy_residual(res, "tip_out", True)
         return (work - stored - lost) / (abs(work) + abs(stored) + lost)
@@ -237,11 +237,9 @@ def test_impact_torque_grows_with_backlash(sizes):
 
 
 # -- energy balance of every run -------------------------------------------------------------------------------------
-# without drag the contacts' balance is checked in CI by the shift without drag (and before the tip by
-# test_the_drag_preloads_the_idle_path); the full no-drag tip runs are slow
+# the backlash runs at full length, with drag and without; the plain and zero-backlash runs up to 0.7 s
 @pytest.mark.parametrize("scenario", ["tip_in", "tip_out"])
-@pytest.mark.parametrize("backlash, drag", [(None, True), (0.0, True), (1.0, True),
-                                            pytest.param(1.0, False, marks=pytest.mark.slow)])
+@pytest.mark.parametrize("backlash, drag", [(None, True), (0.0, True), (1.0, True), (1.0, False)])
 def test_energy_balance(scenario, backlash, drag):
     res = run(scenario, backlash, drag=drag) if backlash == 1.0 else run(scenario, backlash, 0.7)
     work, stored, lost = energy_residual(res, scenario, backlash is not None)
@@ -348,8 +346,8 @@ def idle_hub_drag(res, i, k, gears):
 def test_the_drag_preloads_the_idle_path(scenario):
     """Before the tip: the idle path's mesh torque is its hub's balance r (Q_drag - J_hub r a_out) (hub inertia
     without the engaged idler, a_out from the run), and the drag puts it on the drive flank. Without drag the run
-    stops at the tip (everything checked here is before it; the full no-drag runs are in the slow energy
-    balance), and its energy balance is checked here."""
+    stops at the tip (everything checked here is before it; test_energy_balance checks the full-length no-drag
+    runs), and its energy balance up to the tip is checked here."""
     odd, even, k = gears_of(scenario)
     idle = 3 - k
     p, _, _ = plant(scenario)
@@ -410,7 +408,6 @@ def test_contact_changes_are_located_events():
         assert set(ev.losses) <= events and set(ev.regains) <= events, e
 
 
-@pytest.mark.slow
 def test_full_shift_with_backlash_against_the_plain_shift():
     plain, res = run("shift", None), run("shift", 1.0)
     for r, contacts in ((plain, False), (res, True)):

@@ -7,7 +7,7 @@ tolerance over the whole run; with zero backlash and the mesh contacts it stays 
 mesh compliance's shift of the shuffle frequency causes (the two models' lowest modes from `ac.linearize`);
 with backlash, the engaged path's contacts are lost near the instant the plain model's synchroniser torque
 changes sign and regained on the other flank during tip-in and tip-out, at located events; the impact torque
-grows with the backlash size (0, 1 and 2 x nominal in CI, the record's sizes slow; one compiled model through
+grows with the backlash size (0 and the record's sizes 0.5, 1 and 2 x nominal; one compiled model through
 ac.sweep); the energy balance of every run (engine work = kinetic and spring energy change + dissipation, incl.
 the contacts' energy beyond the gap), written out here from the model's components; the shuffle frequency
 against the lowest mode of the free-vibration model of the state (`dct_powertrain_15dof.model`, linearised);
@@ -16,8 +16,8 @@ gear's mesh and both final drives are loaded by the torque they transmit, checke
 each path written here from the logged component torques and accelerations, against `state_operating_point` at
 the start's net engine torque, and at the idle floor while a contact is in its gap.
 
-CI runs are 0.8 s long (the tip at 0.2 s, 1.5 shuffle periods after it), those of the shuffle fit the record's
-1.2 s; the full runs without drag are slow.
+The runs with drag are 0.8 s long (the tip at 0.2 s, 1.5 shuffle periods after it); the shuffle fit and the
+energy balance without drag run the record's full 1.2 s.
 """
 
 import math
@@ -263,9 +263,10 @@ def test_contact_is_lost_and_regained(scenario, final_flank):
 
 
 # -- impact torque against backlash size ----------------------------------------------------------------------------
-@pytest.mark.parametrize("sizes", [(1.0, 2.0), pytest.param((0.5, 1.0, 2.0), marks=pytest.mark.slow)],
-                         ids=["1-2", "0.5-1-2"])
-def test_impact_torque_grows_with_backlash(sizes):
+def test_impact_torque_grows_with_backlash():
+    """The record's three sizes (0.5, 1 and 2 x nominal) through one sweep, with the zero-backlash run as the
+    first point of the growth."""
+    sizes = (0.5, 1.0, 2.0)
     m = model_of("tip_out", 1.0)
 
     def residual(res):
@@ -289,9 +290,7 @@ def test_impact_torque_grows_with_backlash(sizes):
 @pytest.mark.parametrize("scenario, backlash, drag, meshes",
                          [("tip_in", 1.0, True, True), ("tip_out", 1.0, True, True), ("tip_out", 0.0, True, True),
                           ("tip_out", None, True, True), ("tip_out", 0.0, True, False),
-                          ("tip_in", None, True, True),
-                          pytest.param("tip_in", 1.0, False, True, marks=pytest.mark.slow),
-                          pytest.param("tip_out", 1.0, False, True, marks=pytest.mark.slow)])
+                          ("tip_in", None, True, True), ("tip_in", 1.0, False, True), ("tip_out", 1.0, False, True)])
 def test_energy_balance(scenario, backlash, drag, meshes):
     t_end = T_END if drag else REC.t_end
     res = run(scenario, backlash, t_end=t_end, drag=drag, meshes=meshes)
@@ -446,7 +445,6 @@ def test_loads_fall_to_idle_in_the_gap(scenario):
     assert np.max(np.abs(res[f"sync{k}.tau_transmitted"][gap])) > 5.0
 
 
-@pytest.mark.slow
 @pytest.mark.parametrize("scenario", ["tip_in", "tip_out"])
 def test_transmitted_against_static_loads(scenario):
     """`mesh_load_comparison`: the static option keeps `state_operating_point`'s constant loads (the record's 50 N m

@@ -3,11 +3,12 @@ elements' loss power), lock-up speeds, the synchroniser engaged before the clutc
 time against the closed form D7, the linearised transient model against the free-vibration model with the same
 drag, the start's drag torques against the elements' own laws, typed errors.
 
-Runs: the combined 3-4 upshift with hydraulic synchroniser actuation and (reduced for CI) the combined 4-3
-power-on downshift with a prescribed fork force up to shortly after lock-up, both with the drag record's
-nonlinear elements (the default); the 3-4 pre-selection alone with a prescribed fork force and the constant
-idle-path drag (drag='constant': the constant drag the closed form D7 assumes); the full-length downshift with
-hydraulics and the other runs are slow-marked.
+Runs: the combined 3-4 upshift with hydraulic synchroniser actuation and the combined 4-3 power-on downshift
+with a prescribed fork force up to shortly after lock-up (0.1 s after its torque phase), both with the drag
+record's nonlinear elements (the default); the 3-4 pre-selection alone with a prescribed fork force and the
+constant idle-path drag (drag='constant': the constant drag the closed form D7 assumes); the energy balance and
+lock-up of three full-length runs (the combined 4-3 with hydraulic actuation, the 3-4 'shift' with both gears
+engaged, the 4-3 pre-selection with pressure actuation: there the synchroniser's engagement); the report.
 """
 
 import math
@@ -325,8 +326,7 @@ def test_cli_rejects_a_bad_scenario(capsys):
     assert "scenario" in capsys.readouterr().err
 
 
-# -- slow: the full downshift, the other actuation, the report ---------------------------------------------------
-@pytest.mark.slow
+# -- the full downshift, the other actuation, the report --------------------------------------------------------
 @pytest.mark.parametrize("scenario, shift, actuation", [("combined", "4-3", "hydraulic"), ("shift", "3-4", "force"),
                                                         ("preselect", "4-3", "pressure")])
 def test_full_runs_energy_and_lockup(scenario, shift, actuation):
@@ -340,7 +340,6 @@ def test_full_runs_energy_and_lockup(scenario, shift, actuation):
         assert s15.sync_events(res, 1)["engaged"] < res.t[-1]
 
 
-@pytest.mark.slow
 def test_report_writes_the_comparison(tmp_path):
     path = s15.report("shift", "3-4", tmp_path, sync_actuation="force")
     text = path.read_text()

@@ -252,10 +252,11 @@ def test_bad_shift_names():
         sc.drag_params("3-4", -5.0)
 
 
-# -- other shifts (slow: one compile per gear pair and direction) -----------------------------------------------
-@pytest.mark.slow
-@pytest.mark.parametrize("shift", ["1-2", "2-3", "4-5", "4-3", "3-2"])
+# -- other shifts (one compile per gear pair and direction) ------------------------------------------------------
+@pytest.mark.parametrize("shift", ["1-2", "2-3", "4-5", "3-2"])
 def test_every_controlled_shift(shift):
+    """No tie-up, lock-up at the new ratio and the energy balance of the shifts without tests of their own (the
+    3-4 upshift has the tests above, the 4-3 downshift test_power_on_downshift_4_3: these checks and its phases)."""
     res = run(shift)
     off, on, a, b = clutches(shift)
     pre = (res.t > 0.1) & (res.t < 0.2)

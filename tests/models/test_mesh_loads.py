@@ -20,8 +20,8 @@ Checked against:
 
 Runs (the default transmitted loads): the combined pre-selection and 3-4 power-on upshift with hydraulic
 synchroniser actuation (1.5 s) and the combined 4-3 downshift with a prescribed fork force up to 0.1 s after its
-phases (lock-up is before), the models of test_dct_shift_15dof. The 15-DOF linearisation comparison with the
-static-load model is slow-marked (one more compilation); its CI version compares the two elements.
+phases (lock-up is before), the models of test_dct_shift_15dof. The linearisation comparison compiles the
+static-load model of the combined 3-4 as well, and is also made on a small two-inertia model.
 """
 
 import math
@@ -373,7 +373,7 @@ def test_energy_balance(key):
 
 # -- one model, two analyses --------------------------------------------------------------------------------------
 def test_constant_load_parameters_linearise_to_the_static_element():
-    """CI version of the next test: a transmitted-load mesh with k_in = 0, T_idle = L on an inertia that a
+    """The next test on a small model: a transmitted-load mesh with k_in = 0, T_idle = L on an inertia that a
     spring ties to a second inertia whose torque feeds T_in linearises to the GearMeshFriction at T_load = L
     (the same A matrix); with k_in != 0 the spring deflection enters the friction (A differs)."""
     from acausal.library.rotational import SpringDamper
@@ -412,7 +412,6 @@ def test_constant_load_parameters_linearise_to_the_static_element():
     assert np.max(np.abs(A_c - A_s)) > 1e-6 * np.max(np.abs(A_s))
 
 
-@pytest.mark.slow
 def test_linearisation_equals_the_static_load_model():
     """`linearisation_params` turns each transmitted-load mesh into the constant-load element of the state
     (k_in = 0, T_idle = the state's load): the transmitted model's A matrix at a steady point before the shift

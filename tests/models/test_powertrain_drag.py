@@ -147,12 +147,11 @@ def test_nonlinear_drag_is_wired_by_the_record():
     assert len(pdg.drag_components(table)) < len(PLACEHOLDER_DRAG.specs())      # the linearised form skips locks
 
 
-@pytest.mark.slow
 def test_nonlinear_drag_opposes_slip_and_dissipates():
     """The nonlinear elements in the 15-DOF model, the powertrain spun up from rest by the engine torque: every
     element's torque has the sign of its relative speed and it dissipates power; the run-time T_oil sets the
-    viscosity (the nested shafts against Petroff's law at each temperature). Slow: the compile of 29 nonlinear
-    elements takes about a minute; test_nonlinear_drag_is_wired_by_the_record is the reduced CI version."""
+    viscosity (the nested shafts against Petroff's law at each temperature). How the record wires the elements
+    into the model is test_nonlinear_drag_is_wired_by_the_record."""
     m = d15.model(state=STATE, drag=False)
     names = pdg.drag_components(pdg.add_drag(m, STATE, linearised=False).assign(added=True))
     cm = ac.compile_model(m)

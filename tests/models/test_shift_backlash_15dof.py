@@ -4,7 +4,7 @@ against independent checks.
 Runs: the 3-4 power-on upshift ('shift': both gears engaged, the chapter 9 controller hands clutch 1 over to
 clutch 2) without backlash and with the meshes of gears 3 and 4 as BacklashGear contacts at 0, 1 and 2 x the
 record's backlash (one compiled model: b and phi_rel0 are runtime parameters); the combined pre-selection and
-shift with backlash is slow-marked.
+shift with backlash.
 
 Checks: `backlash=None` is the model without backlash (rigid meshes, no extra states); the start is in contact
 and at rest relative (no contact change before the controller acts); with zero backlash the run follows the
@@ -16,7 +16,8 @@ on-coming mesh, preloaded on its drive flank by its open clutch's drag, takes ov
 that flank; the impact torque grows with the backlash size; the energy balance of every run closes (contact
 energy beyond the gap and the contacts' loss power included) to the tolerance of test_dct_shift_15dof;
 after lock-up the engine runs at output speed x ratio; the report's backlash section and the CLI option; typed
-errors.
+errors. The combined run: the free gear 4's mesh loses contact, not before its synchroniser starts
+synchronising; the off-going mesh loses contact; the energy balance closes.
 
 Dog-tooth backlash (`model(dog_backlash=...)`, the Synchroniser's elasto-backlash teeth): the 3-4 shift with mesh
 and dog backlash (the mesh model's compile: b_teeth is a run-time parameter) starts steady, on the flanks of the
@@ -25,8 +26,9 @@ mesh-only model until the first contact loss; the off-going teeth leave contact 
 teeth torque changes sign and end on the coast flank, the on-coming teeth (preloaded on the drive flank by the
 open clutch's drag) carry the drive after lock-up; every synchroniser balances its own teeth energy (the
 released energy in its loss power); the energy balance closes; scale 0 is the model without dog backlash. The
-combined 4-3 downshift with dog backlash (CI: the compile of test_dct_shift_15dof's reduced downshift, up to
-0.1 s after the torque phase; slow: the full run with mesh and dog backlash): the pre-selecting synchroniser
+combined 4-3 downshift with dog backlash, in two runs (dog backlash only with rigid meshes, the compiled model
+of test_dct_shift_15dof's reduced downshift, up to 0.1 s after the torque phase; and the full run with mesh and
+dog backlash, which adds the meshes' contacts and the report's contact summary): the pre-selecting synchroniser
 engages before the hand-over, meshes at the gap centre and takes up the backlash onto the drive flank, the
 off-going teeth rattle at the hand-over, lock-up at output speed x ratio, the energy balance closes.
 """
@@ -245,7 +247,6 @@ def test_lockup_speeds(backlash):
     assert abs(res["pinions1.w"][-1] - GB.ratio(3) * res["sync_hub1.w"][-1]) < 2e-3 * hub[-1]
 
 
-@pytest.mark.slow
 def test_combined_with_backlash():
     """Combined pre-selection and shift: the free gear 4, held on its mesh only by its drag, loses and regains
     contact while its synchroniser engages; the off-going mesh as in the shift; the energy balance closes."""
@@ -508,13 +509,14 @@ def _check_downshift(res, *, meshes):
 
 
 def test_downshift_43_with_dog_backlash():
-    """CI version: dog backlash only (the compiled model of test_dct_shift_15dof's combined 4-3), up to 0.1 s
-    after the torque phase."""
+    """Dog backlash only, the meshes rigid (the compiled model of test_dct_shift_15dof's combined 4-3), up to
+    0.1 s after the torque phase."""
     _check_downshift(run(None, "combined", dog=DOG, shift="4-3", t_end=T_END_43), meshes=False)
 
 
-@pytest.mark.slow
 def test_downshift_43_with_mesh_and_dog_backlash():
+    """Mesh and dog backlash, the full run: the checks of the dog-only run, the off-going mesh's loss at the
+    hand-over, the on-coming mesh on its drive flank at the end, the report's contact summary."""
     res = run(1.0, "combined", dog=DOG, shift="4-3")
     _check_downshift(res, meshes=True)
     summary = s15.contact_summary(res, "4-3")
