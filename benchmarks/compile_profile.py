@@ -3,6 +3,7 @@ of bundled models.
 
     python benchmarks/compile_profile.py [--sizes 250 500 1000] [--cprofile 1000] [--top 25]
     python benchmarks/compile_profile.py --models dct_shift dct_shift_15dof dct_shift_15dof:backlash=1.0
+    python benchmarks/compile_profile.py --cprofile-model dct_shift_15dof [--top 25]
 
 For each N: `compile_model` of the B1 chain (`benchmarks/chain.py`'s `build_chain`) into a fresh cache
 directory: wall and CPU time of the whole compile, the CPU time of every pass (the pass functions of
@@ -16,8 +17,9 @@ cumulative time (cProfile roughly doubles the times; read the shares, not the fi
 ``--models``: bundled models (`acausal.models.NAME`, built by `model()`; ``NAME:key=value,...`` passes
 keyword options, values as Python literals), each compiled cold (a fresh cache directory) in a process of its
 own, after the same warm-up compile, so that no model reuses another's component templates: CPU time of the
-whole compile and of every pass, the numbers of states and relations, and the wall time of a compile from that
-cache.
+whole compile and of every pass, the numbers of states and relations, the wall time of a compile from that
+cache in the same process, and in a fresh process (a script's or a sweep worker's first compile: the cache key
+builds every component's equation template, which the first process had in memory). ``--cprofile-model NAME[:key=value,...]``: the top functions of one cold compile of that model.
 """
 
 from __future__ import annotations
@@ -87,8 +89,8 @@ def _model_spec(spec):
     return name, kwargs
 
 
-def one_model(spec):
-    """The cold compile of one bundled model in this (warmed) process, as a dict."""
+def one_model(spec, cache_dir):
+    """The cold compile of one bundled model in this (warmed) process into `cache_dir`, as a dict."""
     import importlib
 
     import acausal as ac
@@ -96,17 +98,47 @@ def one_model(spec):
     build = importlib.import_module("acausal.models." + name).model
     model = build(**kwargs)
     CPU.clear()
-    with tempfile.TemporaryDirectory() as tmp:
-        t0, c0 = time.perf_counter(), time.process_time()
-        cm = ac.compile_model(model, cache=True, cache_dir=tmp)
-        cold, cold_cpu = time.perf_counter() - t0, time.process_time() - c0
-        passes = dict(CPU)
-        model = build(**kwargs)
-        t0 = time.perf_counter()
-        ac.compile_model(model, cache=True, cache_dir=tmp)
-        cached = time.perf_counter() - t0
+    t0, c0 = time.perf_counter(), time.process_time()
+    cm = ac.compile_model(model, cache=True, cache_dir=cache_dir)
+    cold, cold_cpu = time.perf_counter() - t0, time.process_time() - c0
+    passes = dict(CPU)
+    model = build(**kwargs)
+    t0 = time.perf_counter()
+    ac.compile_model(model, cache=True, cache_dir=cache_dir)
+    cached = time.perf_counter() - t0
     return {"model": spec, "wall": cold, "cpu": cold_cpu, "cached": cached, "passes": passes,
             "states": cm.numeric.n_states, "relations": cm.numeric.n_relations}
+
+
+def cache_hit(spec, cache_dir):
+    """A compile of the model from the cache in a fresh process (its imports and the model's construction
+    not timed): wall time and the cache key's part of it."""
+    import importlib
+
+    import acausal as ac
+    name, kwargs = _model_spec(spec)
+    model = importlib.import_module("acausal.models." + name).model(**kwargs)
+    t0 = time.perf_counter()
+    cm = ac.compile_model(model, cache=True, cache_dir=cache_dir)
+    return {"hit": time.perf_counter() - t0, "key": cm.timings.get("signature", float("nan"))}
+
+
+def _cprofile_model(spec, top):
+    import importlib
+
+    import acausal as ac
+    name, kwargs = _model_spec(spec)
+    model = importlib.import_module("acausal.models." + name).model(**kwargs)
+    pr = cProfile.Profile()
+    with tempfile.TemporaryDirectory() as tmp:
+        pr.enable()
+        ac.compile_model(model, cache=True, cache_dir=tmp)
+        pr.disable()
+    for key in ("tottime", "cumulative"):
+        s = io.StringIO()
+        pstats.Stats(pr, stream=s).sort_stats(key).print_stats(top)
+        print(f"\ncProfile of one cold compile of {spec}, by {key}")
+        print("\n".join(line for line in s.getvalue().splitlines() if line.strip())[:8000])
 
 
 def _models(specs):
@@ -115,15 +147,22 @@ def _models(specs):
     import subprocess
     print(f"cold compile of bundled models (fresh cache dir, one process each), load average "
           f"{os.getloadavg()[0]:.2f}; CPU [s] of the compile and per pass, wall [s] from the cache")
+    print("  (cached: from the cache in the same process; fresh hit / key: from the cache in a new process, and "
+          "the cache key's part of it)")
     print(f"{'model':<36} {'states':>6} {'rel':>4} {'CPU':>7} " + " ".join(f"{p:>11}" for p in PASSES)
-          + f" {'cached':>7}")
+          + f" {'cached':>7} {'fresh hit':>9} {'key':>6}")
+
+    def child(*args):
+        out = subprocess.run([sys.executable, __file__, *args], capture_output=True, text=True, check=True).stdout
+        return json.loads(out.strip().splitlines()[-1])
     for spec in specs:
-        out = subprocess.run([sys.executable, __file__, "--one-model", spec], capture_output=True, text=True,
-                             check=True).stdout
-        r = json.loads(out.strip().splitlines()[-1])
+        with tempfile.TemporaryDirectory() as tmp:
+            r = child("--one-model", spec, "--cache-dir", tmp)
+            h = child("--hit", spec, "--cache-dir", tmp)
         tm = r["passes"]
         print(f"{spec:<36} {r['states']:6d} {r['relations']:4d} {r['cpu']:7.2f} "
-              + " ".join(f"{tm.get(p, float('nan')):11.3f}" for p in PASSES) + f" {r['cached']:7.3f}", flush=True)
+              + " ".join(f"{tm.get(p, float('nan')):11.3f}" for p in PASSES)
+              + f" {r['cached']:7.3f} {h['hit']:9.3f} {h['key']:6.3f}", flush=True)
 
 
 def main(argv=None):
@@ -133,17 +172,27 @@ def main(argv=None):
     ap.add_argument("--top", type=int, default=25)
     ap.add_argument("--models", nargs="+", default=None, metavar="NAME[:key=value,...]")
     ap.add_argument("--one-model", default=None, help=argparse.SUPPRESS)
+    ap.add_argument("--hit", default=None, help=argparse.SUPPRESS)
+    ap.add_argument("--cache-dir", default=None, help=argparse.SUPPRESS)
+    ap.add_argument("--cprofile-model", default=None, metavar="NAME[:key=value,...]")
     args = ap.parse_args(argv)
     if args.models:
         _models(args.models)
         return
+    if args.cprofile_model:
+        _cprofile_model(args.cprofile_model, args.top)
+        return
     import os
     import acausal  # noqa: F401  (import time is not part of the compile figures)
+    if args.hit:
+        import json
+        print(json.dumps(cache_hit(args.hit, args.cache_dir)))
+        return
     _instrument()
     one_compile(10)                                         # warm the process (LLVM, symengine, imports)
     if args.one_model:
         import json
-        print(json.dumps(one_model(args.one_model)))
+        print(json.dumps(one_model(args.one_model, args.cache_dir)))
         return
     print(f"cold compile of the chain (fresh cache dir), load average {os.getloadavg()[0]:.2f}; "
           "wall and CPU [s] of the compile, CPU [s] per pass, wall [s] from the cache")

@@ -46,10 +46,9 @@ def build_incidence(flat: FlatSystem) -> Incidence:
             d = r.diff(s)
             special = atoms(d, se.Derivative, se.Piecewise, ordered=False)
             if special:
-                if atoms(d, se.Derivative, ordered=False):
-                    zero = {dv: se.Integer(0) for dv in atoms(d, se.Derivative, ordered=False)
-                            if s not in dv.args[0].free_symbols}
-                    d = d.xreplace(zero) if zero else d
+                zero = {dv: se.Integer(0) for dv in special
+                        if isinstance(dv, se.Derivative) and s not in dv.args[0].free_symbols}
+                d = d.xreplace(zero) if zero else d
                 d = tidy(d)
             g = _generic_value(d, point)
             if g is not None:

@@ -17,15 +17,17 @@ def atoms(expr, *types, ordered: bool = True) -> set:
 
     symengine's own `atoms` recurses into every argument of every node, so it visits a subexpression as
     often as it is used. An expression that reuses large pieces (a shift controller's torque map, substituted
-    into every command that reads it) can be a few hundred distinct nodes that print as 300 kB of text:
-    there `expr.atoms` takes 0.14 s and this a few milliseconds (benchmarks/README.md, "Cold compile:
-    session 9"). One walk over the distinct nodes finds the matches; the order of the set matters to callers
+    into every command that reads it) can be a few hundred distinct nodes that print as 300 kB of text
+    (benchmarks/README.md, "Cold compile: session 9"). One walk over the distinct nodes finds the matches; the order of the set matters to callers
     that number what they find (relations, time events), so with two or more matches the set is built as
     symengine builds it: symengine's own call where no node is shared (then it visits each node once too),
     else the same construction memoised per node (`_ordered_atoms`)."""
     if not isinstance(expr, se.Basic):
         return expr.atoms(*types)          # not a symengine expression: its own atoms, as before
-    seen, found, stack = set(), set(), [expr]
+    args = expr.args
+    if not args:                           # a number or a symbol
+        return {expr} if isinstance(expr, types) else set()
+    seen, found, stack = {expr}, ({expr} if isinstance(expr, types) else set()), list(args)
     shared = False
     while stack:
         x = stack.pop()
