@@ -4,6 +4,7 @@ goes.
     python benchmarks/event_overhead.py [--models b4 dct_shift msl.coupled_clutches] [--repeat 20] [--profile]
     python benchmarks/event_overhead.py --phases [--models ...]
     python benchmarks/event_overhead.py --first-call [--models ...]
+    python benchmarks/event_overhead.py --instants [--models ...]
 
 Per model (B4 of the shared benchmark README, `tests/core/b4.py`, or a bundled model with its RUN settings):
 the least wall time and the least CPU time (`time.process_time`, less disturbed by other jobs on a shared
@@ -15,7 +16,10 @@ assembly (`HybridRunner._assemble`) and the rest. ``--phases``: the same split i
 wrappers with `time.perf_counter` around those methods and the kernel calls (`jit.JitSegments._kernel` and
 `_bdf_kernel`, which include building the kernels' arrays) instead of cProfile, which inflates many small
 Python calls; nested times are inclusive (a segment includes its guard set-up and its kernel call), with the
-calls per simulation. ``--first-call``: a fresh process per model, the first call
+calls per simulation. ``--instants``: what ends the segments of one run: time events, crossings of a
+relation's guard (a condition on a continuous variable) after which no mode changed, relation crossings with
+a mode change, and mode-guard crossings (the instants a compiled relation toggle could take over from the
+Python event iteration are the second kind). ``--first-call``: a fresh process per model, the first call
 split into numba's import, the first call of the kernels (numba's load of their on-disk cache) and the rest
 (after a garbage collection, so that the imports' garbage is not collected inside the timed call).
 
@@ -131,6 +135,32 @@ def phases(name, repeat):
     return out
 
 
+def instants(name):
+    """{kind: count} of the event instants of one run (see the module docstring), with the hybrid components'
+    and relations' numbers."""
+    import acausal as ac
+    from acausal.simulate import events
+    cm, t_end, opts = case(name)
+    orig = events.HybridRunner._event_instant
+    log = []
+
+    def wrapped(self, t, x, d, fired, tmid, stops, t1):
+        d_new, x_new = orig(self, t, x, d, fired, tmid, stops, t1)
+        log.append((fired[0] if fired is not None else None, any(d_new[k] != d[k] for k in self._mode_k)))
+        return d_new, x_new
+    events.HybridRunner._event_instant = wrapped
+    try:
+        ac.simulate(cm, t_end, **opts)
+    finally:
+        events.HybridRunner._event_instant = orig
+    return {"instants": len(log), "time events": sum(f is None for f, _ in log),
+            "relation (no mode change)": sum(f == "rel" and not m for f, m in log),
+            "relation (mode change)": sum(f == "rel" and m for f, m in log),
+            "mode guard": sum(f not in (None, "rel", "rearm") for f, _ in log),
+            "re-armed round-off guard": sum(f == "rearm" for f, _ in log),
+            "hybrid components": len(cm.runtime.hybrid), "relations": cm.numeric.n_relations}
+
+
 def first_call(name):
     t0 = time.perf_counter()
     import acausal as ac
@@ -163,6 +193,7 @@ def main(argv=None):
     ap.add_argument("--profile", action="store_true")
     ap.add_argument("--first-call", action="store_true")
     ap.add_argument("--phases", action="store_true")
+    ap.add_argument("--instants", action="store_true")
     ap.add_argument("--child", default=None, help=argparse.SUPPRESS)
     args = ap.parse_args(argv)
     if args.child:
@@ -179,6 +210,9 @@ def main(argv=None):
                 continue
             r = json.loads(line[7:])
             print(f"  {name:24s} " + ", ".join(f"{k} {v:.3f} s" for k, v in r.items() if k != "model"))
+            continue
+        if args.instants:
+            print(f"  {name:24s} " + ", ".join(f"{k} {v}" for k, v in instants(name).items()), flush=True)
             continue
         if args.phases:
             print(f"  {name}: ms per simulate (calls per simulate)")

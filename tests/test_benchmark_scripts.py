@@ -113,3 +113,15 @@ def test_run_settings_script_on_msl_first(capsys):
     assert {lab.split()[0] for lab in labels[1:]} == {"RK45", "BDF"}
     assert all(r["err"] < 1e-4 and r["event_dev"] == 0.0 and r["steps"] > 0 for r in rows)
     assert "msl.first" in capsys.readouterr().out
+
+
+def test_event_overhead_instants_on_b4(capsys):
+    """B4 has no relation and no time event inside (0, 1): its 7 event instants (as in the phase split above)
+    are all crossings of the clutch's mode guards."""
+    _load("event_overhead").main(["--instants", "--models", "b4"])
+    line = capsys.readouterr().out.splitlines()[-1]
+    counts = dict(item.rsplit(" ", 1) for item in line.split(None, 1)[1].split(", "))
+    counts = {k: int(v) for k, v in counts.items()}
+    assert counts["instants"] == 7 and counts["mode guard"] == 7
+    assert counts["time events"] == counts["relation (no mode change)"] == counts["relation (mode change)"] == 0
+    assert counts["relations"] == 0 and counts["hybrid components"] == 1
