@@ -525,3 +525,107 @@ def segment(W, fin, st, st_k, st_off, st_slots, y0, t0, t_bound, rtol, atol, max
             t_hit[0] = t_stop
     y_end[:] = y
     return status, n_out, t, h_abs, nfev, nsteps, fired, teval_i
+
+
+@njit(cache=True, error_model="numpy")
+def segment_toggling(W, fin, st, st_k, st_off, st_slots, y0, t0, t_bound, rtol, atol, max_step, h_in,
+                     gk, gv0, gz, gdir, teval, teval_i, T_out, Y_out, n_out, y_end, t_hit,
+                     rel_first, rel_w, grp_lo, grp_hi, tog_row, tog_rel, tog_t, tog_y, tog_full, tog_nfev,
+                     tog_samples, tog_guards, state):
+    """`segment`, continued past the crossings of relation guards (guards rel_first, ... of gk; relation k's
+    discrete value is W[rel_w[k]]): at such a crossing the relation takes its other value, the point is
+    evaluated there, and the integration starts again from it as a new segment would (a fresh initial step, the
+    relation's guard watched in its new direction, every guard's start offset computed from that evaluation as
+    `events.HybridRunner._guard_functions` computes it for a segment after a relation event). Each toggle is
+    recorded: tog_row (the output row the next part starts at), tog_rel, tog_t, tog_y (the state), tog_full
+    (the evaluation after the toggle), tog_nfev and tog_samples (right-hand-side calls and inner guard samples
+    before it, counted from the segment's start and t_hit[1]'s value), tog_guards (the guards' start offsets,
+    values at exactly 0 and directions after it, (3, m) per toggle, where tog_guards has rows for it: for
+    tests); the event loop then checks
+    each toggle with its own decisions and keeps the run up to the first it would not have made
+    (`HybridRunner._segment`). At most tog_row.size toggles; a toggle whose point does not evaluate to finite
+    values is not made (the call ends at that crossing, as `segment` does).
+
+    state[0]: toggles made so far (in and out), state[1]: 1 when the next part's start row is still to be
+    written (the output was full), state[2]: right-hand-side calls of the earlier calls for this segment (a
+    full output ends a call: tog_nfev counts from the segment's start). gz and gdir are changed in place (the
+    caller passes copies).
+    Returns what `segment` returns (the counts summed over the parts)."""
+    n = y0.size
+    m = gk.size
+    n_full = fin[2]
+    out = np.empty(n_full)
+    buf = np.empty(max(fin[3], 1))
+    y = y0.copy()
+    t = t0
+    h = h_in
+    nfev = 0
+    nsteps = 0
+    while True:
+        if state[1] == 1:
+            if n_out >= T_out.size:
+                y_end[:] = y
+                state[2] += nfev
+                return FULL, n_out, t, h, nfev, nsteps, -1, teval_i
+            T_out[n_out] = t
+            Y_out[n_out] = y
+            n_out += 1
+            state[1] = 0
+        status, n_out, t, h, f, s, fired, teval_i = segment(W, fin, st, st_k, st_off, st_slots, y, t, t_bound, rtol,
+                                                             atol, max_step, h, gk, gv0, gz, gdir, teval, teval_i,
+                                                             T_out, Y_out, n_out, y_end, t_hit)
+        nfev += f
+        nsteps += s
+        k = state[0]
+        if status != EVENT or fired < rel_first or k >= tog_row.size:
+            state[2] += nfev
+            return status, n_out, t, h, nfev, nsteps, fired, teval_i
+        r = fired - rel_first
+        ws = rel_w[r]
+        old_value, old_mid = W[ws], W[1]
+        W[ws] = 1.0 - old_value
+        W[1] = 0.5 * (t_hit[0] + t_bound)
+        ok = evaluate(t_hit[0], y_end, W, fin, st, st_k, st_off, st_slots, buf, out)
+        if ok:
+            for i in range(n_full):
+                if not math.isfinite(out[i]):
+                    ok = False
+                    break
+        if not ok:
+            W[ws], W[1] = old_value, old_mid
+            state[2] += nfev
+            return status, n_out, t, h, nfev, nsteps, fired, teval_i
+        tog_nfev[k] = state[2] + nfev  # (the evaluation at the toggle is the event iteration's: not counted)
+        tog_samples[k] = t_hit[1]
+        tog_row[k] = n_out
+        tog_rel[k] = r
+        tog_t[k] = t_hit[0]
+        tog_y[k] = y_end
+        tog_full[k] = out
+        state[0] = k + 1
+        true_side = W[ws] == 1.0
+        gz[fired] = -1e-300 if true_side else 1e-300
+        gdir[fired] = 1.0 if true_side else -1.0
+        for i in range(rel_first):
+            v = out[gk[i]]
+            v0 = 0.0
+            if v > 0.0:
+                big = 1.0
+                for j in range(grp_lo[i], grp_hi[i]):
+                    if abs(out[j]) > big:
+                        big = abs(out[j])
+                if v <= 1e-9 * big:
+                    v0 = v
+            gv0[i] = v0
+        for i in range(rel_first, m):
+            s0 = out[gk[i]]
+            side = W[rel_w[i - rel_first]] == 1.0
+            gv0[i] = s0 if ((side and s0 > 0.0) or (not side and s0 < 0.0)) else 0.0
+        if k < tog_guards.shape[0]:
+            tog_guards[k, 0] = gv0
+            tog_guards[k, 1] = gz
+            tog_guards[k, 2] = gdir
+        t = t_hit[0]
+        y = y_end.copy()
+        h = 0.0
+        state[1] = 1

@@ -22,9 +22,16 @@ from .compiled import _ProcessLocal, _canonical
 from .initial import gauss_newton, observed_subset
 from .modes import active_guards, decide, keeps, mode_history, relation_values, rest_candidate
 from .results import Event
+from .segment import SegmentResult
 
 MAX_ITER = 20          # event iterations at one instant
 BLOWUP = 1e12          # |state| / nominal beyond which a run is declared to blow up
+#: RK45 segments in the compiled kernel toggle relations at their crossings inside the kernel, the event loop
+#: then checks each toggle with its own decisions (`HybridRunner._take_toggles`); False: every crossing ends a
+#: kernel call (the results are the same bit for bit, tests/core/test_kernel_toggles.py)
+KERNEL_TOGGLES = True
+MAX_KERNEL_TOGGLES = 64          # toggles in one kernel call, at most
+RECORD_TOGGLE_GUARDS = False     # the kernel keeps the guard arrays after each toggle (for tests)
 
 
 @dataclass
@@ -248,11 +255,12 @@ class _GuardSet:
     and the relation number); `values`: their shared evaluator (`_vector_evaluator`), given, or built by
     `make_values()` when first asked for (the compiled kernels never ask)."""
 
-    __slots__ = ("_full", "arrays", "h", "j", "_values", "_make_values", "others", "_n", "_items")
+    __slots__ = ("_full", "arrays", "h", "j", "_values", "_make_values", "others", "_n", "_items", "toggle")
 
-    def __init__(self, full, arrays, h, j, values, others=(), make_values=None):
+    def __init__(self, full, arrays, h, j, values, others=(), make_values=None, toggle=None):
         self._full, self.arrays, self.h, self.j = full, arrays, h, j
         self._values, self._make_values = values, make_values
+        self.toggle = toggle             # what the compiled kernel needs to toggle relations (`jit._kernel`)
         self.others = list(others)
         self._n = len(arrays[0])
         self._items = None
@@ -291,7 +299,7 @@ class _GuardSet:
         """The same guards (the same objects, where they were built) with the event functions `more`
         appended to `others`."""
         out = _GuardSet(self._full, self.arrays, self.h, self.j, self._values, self.others + list(more),
-                        make_values=self._make_values)
+                        make_values=self._make_values)          # (no kernel toggles with other event functions)
         if self._items is not None:
             out._items = self._items[:self._n] + out.others
         return out
@@ -697,7 +705,7 @@ class HybridRunner:
             while stop_i < len(stops) and stops[stop_i] <= t:
                 stop_i += 1
             seg_end = stops[stop_i] if stop_i < len(stops) else t1
-            t, x, fired, tmid = self._segment(t, seg_end, x, d, solver, t0, t1)
+            t, x, d, fired, tmid = self._segment(t, seg_end, x, d, solver, t0, t1)
             if t >= t1:
                 break
             if self.hybrid or self.n_rel:              # an event instant: re-decide modes
@@ -708,8 +716,11 @@ class HybridRunner:
 
     def _segment(self, t, seg_end, x, d, solver, t0, t1):
         """Integrate one segment (no time event inside) until its end or a guard crossing; record its points.
+        Relations the compiled kernel toggled inside the segment are events of their own, checked and recorded
+        here (`_take_toggles`); the segment's last part then starts at the last of them.
 
-        Returns (time reached, state there, the guard that fired or None, the segment's time midpoint)."""
+        Returns (time reached, state there, discrete values of the last part, the guard that fired or None,
+        the last part's time midpoint)."""
         method, opts, rhs = solver
         ev = self.ev
         ev.set_discrete(d)
@@ -733,6 +744,11 @@ class HybridRunner:
                                                      atol=self.atol, max_step=self.max_step, events=gfuns,
                                                      t_eval=te, sample_guards=sample, **opts)
             self._nseg += 1
+            toggles = getattr(sol, "toggles", None)
+            if toggles is not None and len(toggles[0]):
+                sol, d, tmid, taken = self._take_toggles(sol, toggles, gfuns, d, tmid, seg_end)
+                if taken:
+                    break          # the last part starts at a relation event: no component has just moved
             # a guard that crossed inside its round-off band: the segment again, with it measured from the edge
             hold = self._spurious_crossing(sol, gfuns, d, t, x) if attempt == 0 and sol.status == 1 else None
             if hold is None:
@@ -765,7 +781,82 @@ class HybridRunner:
         t, x = float(ts[-1]), xs[-1].copy()
         if self.progress:
             self._draw_progress(t, t0, t1)
-        return t, x, fired, tmid
+        return t, x, d, fired, tmid
+
+    def _take_toggles(self, sol, toggles, gfuns, d, tmid, seg_end):
+        """The relation toggles the compiled kernel made inside a segment (`jit._kernel`), taken in order as
+        the event loop would have taken the events: each is kept when this instant's event iteration would
+        have done nothing but toggle that relation, decided on the kernel's evaluation after the toggle with
+        the event loop's own functions: the relation values from their guards (`_relations`, which also keeps
+        their round-off scale), every component's `decide` and `rest_candidate`, as the first iteration of
+        `_iterate` and `_decide` run them; then the blow-up check at the crossing, the records of the part
+        before it and of the event point, and the chatter check, as `_segment` and `_event_instant` make
+        them. At the first toggle it would not have made, the kernel's run after that crossing is dropped and
+        the crossing ends the segment (the ordinary event iteration takes it).
+
+        Returns (the last part as a segment result, its discrete values, its time midpoint, toggles kept)."""
+        rows, rels, times, states, fulls, nfevs, samples, _, runner = toggles
+        names = list(self.ev.num.discrete_names)
+        t_all, y_all = sol.t, sol.y
+        start, kept = 0, 0
+        for j in range(len(rows)):
+            r, t_j, y_j, full = int(rels[j]), float(times[j]), states[j], fulls[j]
+            d_new = d.copy()
+            slot = self.rel_slots[r]
+            d_new[slot] = 1.0 - d_new[slot]
+            if not self._only_toggles(t_j, full, d_new, r, names):
+                break
+            ts, xs = t_all[start:rows[j]], y_all[:, start:rows[j]].T
+            if len(xs) and not (np.abs(xs[-1]) / self.scale).max() <= BLOWUP:
+                raise self._blowup(float(ts[-1]), xs[-1])
+            self._nsteps += max(len(ts) - 1, 0)
+            self._record(np.concatenate((ts, (t_j,))), np.concatenate((xs, y_j[None, :])), d, tmid)
+            self._record(np.array([t_j]), y_j[None, :].copy(), d_new, tmid)      # the event point
+            self._moved = set()
+            self._check_chatter(t_j, [], ("rel", r))
+            self._nseg += 1
+            d, tmid, start, kept = d_new, 0.5 * (t_j + seg_end), int(rows[j]), kept + 1
+        if kept < len(rows):
+            # the kernel's run after the crossing of toggle `kept` is not taken: that crossing ends the segment
+            j = kept
+            runner.ev.nfev -= int(sol.nfev) - int(nfevs[j])
+            runner.stats["samples"] -= int(runner._last_samples) - int(samples[j])
+            k = gfuns.n_terminal - self.n_rel + int(rels[j])
+            t_events = [np.zeros(0)] * len(sol.t_events)
+            y_events = [np.zeros((0, len(states[j])))] * len(sol.t_events)
+            t_events[k], y_events[k] = np.array([float(times[j])]), states[j][None, :].copy()
+            last = SegmentResult(t_all[start:rows[j]], y_all[:, start:rows[j]], t_events, y_events, 1,
+                                 "A termination event occurred.", int(nfevs[j]))
+            last.fired_index = k
+            self.ev.set_discrete(d)
+            self.ev.set_time_mid(tmid)
+        else:
+            last = SegmentResult(t_all[start:], y_all[:, start:], sol.t_events, sol.y_events, sol.status,
+                                 sol.message, sol.nfev)
+            last.fired_index = getattr(sol, "fired_index", None)
+        runner.stats["kernel"] += kept            # one kernel call per part, as without toggles
+        return last, d, tmid, kept
+
+    def _only_toggles(self, t, full, d_new, r, names) -> bool:
+        """Whether the event iteration at instant t, after relation r's crossing (discrete values d_new, the
+        evaluation `full` there), would change nothing else: every relation keeps its value from its guard's
+        sign, no component's mode decision or rest mode changes anything (as `_iterate`'s first iteration
+        and `_decide` decide them)."""
+        if not np.isfinite(full).all():
+            return False
+        self._init = False
+        new_d = self._relations(full, d_new, r)
+        if not _same(new_d, d_new):
+            return False
+        guards = full[self.n:]
+        scratch = d_new.copy()
+        for h, off, ng, k in zip(self.hybrid, self.guard_offsets, self._ng, self._mode_k):
+            vals = guards[off:off + ng]
+            if decide(h, t, vals, d_new, scratch, False, names, None, first=True, k=k):
+                return False
+            if rest_candidate(h, vals, d_new, names) is not None:
+                return False
+        return True
 
     def _spurious_crossing(self, sol, gfuns, d, t, x):
         """{guard index: band} when the guard that ended the segment crossed 0 without leaving the round-off
@@ -1028,8 +1119,27 @@ class HybridRunner:
             slots, v0s, zeros = arrays[0].astype(np.intp), arrays[1], arrays[2]
         else:
             zeros = plan["zero"]
+        toggle = None
+        if not rearm and self.n_rel and x0 is not None and self._kernel_toggles():
+            toggle = plan.get("toggle")
+            if toggle is None:
+                groups = plan["groups"]
+                toggle = plan["toggle"] = (
+                    n_mode, np.asarray([ev.ds.start + s_ for s_ in self.rel_slots], dtype=np.int64),
+                    np.asarray([a for a, _ in groups], dtype=np.int64),
+                    np.asarray([b for _, b in groups], dtype=np.int64))
+            toggle = toggle + (MAX_KERNEL_TOGGLES, RECORD_TOGGLE_GUARDS)
         return _GuardSet(full, arrays, hs, js, None,
-                         make_values=lambda: _vector_evaluator(full, None, slots=slots, v0s=v0s, zeros=zeros))
+                         make_values=lambda: _vector_evaluator(full, None, slots=slots, v0s=v0s, zeros=zeros),
+                         toggle=toggle)
+
+    def _kernel_toggles(self) -> bool:
+        """Whether the compiled RK45 kernel toggles relations inside (`KERNEL_TOGGLES`): RK45 segments on the
+        compiled kernel, without output points or a progress bar (whose event functions the kernel does not
+        know)."""
+        from .jit import JitSegments
+        return (KERNEL_TOGGLES and self.method == "RK45" and self.t_eval is None and not self.progress
+                and isinstance(self.segment_solver, JitSegments))
 
     def _draw_progress(self, t, t0, t1):
         frac = (t - t0) / (t1 - t0) if t1 > t0 else 1.0

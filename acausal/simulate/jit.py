@@ -243,10 +243,11 @@ class JitSegments:
                 or not all(hasattr(g, "calls") for g in others)):      # step counters (events._StepCounter)
             return self._python(fun, t_span, y0, method, rtol, atol, max_step, events, t_eval, sample_guards,
                                 options)
+        toggle = getattr(events, "toggle", None) if arrays is not None else None
         if bdf:
             got = self._bdf_kernel(t_span, y0, rtol, atol, max_step, guards, t_eval)
         else:
-            got = self._kernel(t_span, y0, rtol, atol, max_step, guards, t_eval)
+            got = self._kernel(t_span, y0, rtol, atol, max_step, guards, t_eval, toggle)
         if got is None:
             return self._python(fun, t_span, y0, method, rtol, atol, max_step, events, t_eval, sample_guards,
                                 options)
@@ -272,6 +273,8 @@ class JitSegments:
         res.fired_index = k                      # the event function that ended the segment (None: none)
         if bdf:
             res.njev, res.nlu = got[8], got[9]
+        else:
+            res.toggles = got[8]                 # relation toggles made inside (`_kernel`), or None
         return res
 
     def _python(self, fun, t_span, y0, method, rtol, atol, max_step, events, t_eval, sample_guards, options):
@@ -350,7 +353,13 @@ class JitSegments:
         return (int(status), T[:n_out].copy(), Y[:n_out].T.copy(), int(fired), y_end.copy(), int(C[K.C_FEV]),
                 int(C[K.C_STEPS]), float(t_hit[0]), int(C[K.C_JEV]), int(C[K.C_LU]))
 
-    def _kernel(self, t_span, y0, rtol, atol, max_step, guards, t_eval):
+    def _kernel(self, t_span, y0, rtol, atol, max_step, guards, t_eval, toggle=None):
+        """The RK45 kernel on one segment. With `toggle` = (first relation guard, W slots of the relations,
+        first and end slot of each mode guard's component, at most how many toggles, whether to record the
+        guard arrays), crossings of relation guards are toggled inside the kernel
+        (`_jit_kernels.segment_toggling`); the toggles made are the result's ninth item (rows, relations,
+        instants, states, evaluations, rhs calls and guard samples before each, the guard arrays after each
+        or none, and this object, whose counts the event loop corrects where it keeps fewer), else None."""
         K = _kernels()
         t0, t1 = float(t_span[0]), float(t_span[1])
         y, atol, gk, gv0, gz, gdir, te = _segment_arrays(y0, atol, guards, t_eval)
@@ -365,10 +374,25 @@ class JitSegments:
         y_end = np.empty(n)
         t_hit = np.zeros(2)
         h, nfev, nsteps, te_i, t = 0.0, 0, 0, 0, t0
+        if toggle is not None:
+            rel_first, rel_w, grp_lo, grp_hi, k_max, record = toggle
+            gv0, gz, gdir = gv0.copy(), gz.copy(), gdir.copy()      # changed in place at each toggle
+            n_full = int(self.fin[2])
+            tog = (np.empty(k_max, dtype=np.int64), np.empty(k_max, dtype=np.int64), np.empty(k_max),
+                   np.empty((k_max, n)), np.empty((k_max, n_full)), np.empty(k_max, dtype=np.int64),
+                   np.empty(k_max), np.empty((k_max if record else 0, 3, gk.size)))
+            state = np.zeros(3, dtype=np.int64)
+            w_rel, w_mid = self.ev.W[rel_w].copy(), float(self.ev.W[1])
         while True:
-            status, n_out, t, h, f, s, fired, te_i = K.segment(
-                self.ev.W, self.fin, self.st, self.st_k, self.st_off, self.st_slots, y, t, t1, float(rtol), atol,
-                float(max_step), h, gk, gv0, gz, gdir, te, te_i, T, Y, n_out, y_end, t_hit)
+            if toggle is None:
+                status, n_out, t, h, f, s, fired, te_i = K.segment(
+                    self.ev.W, self.fin, self.st, self.st_k, self.st_off, self.st_slots, y, t, t1, float(rtol),
+                    atol, float(max_step), h, gk, gv0, gz, gdir, te, te_i, T, Y, n_out, y_end, t_hit)
+            else:
+                status, n_out, t, h, f, s, fired, te_i = K.segment_toggling(
+                    self.ev.W, self.fin, self.st, self.st_k, self.st_off, self.st_slots, y, t, t1, float(rtol),
+                    atol, float(max_step), h, gk, gv0, gz, gdir, te, te_i, T, Y, n_out, y_end, t_hit,
+                    rel_first, rel_w, grp_lo, grp_hi, *tog, state)
             nfev += f
             nsteps += s
             if status == K.FULL:
@@ -377,8 +401,17 @@ class JitSegments:
                 y = y_end.copy()
                 continue
             break
+        toggles = None
+        if toggle is not None:
+            k = int(state[0])
+            toggles = tuple(a[:k] for a in tog) + (self,)           # (a record of no rows stays empty)
+            if status == K.UNSOLVED and k:
+                # the Python path runs the whole segment again, from its start, with its own relation values
+                self.ev.W[rel_w], self.ev.W[1] = w_rel, w_mid
+                return None
         if status == K.UNSOLVED:
             return None
         self.stats["samples"] += int(t_hit[1])
+        self._last_samples = int(t_hit[1])
         return (int(status), T[:n_out].copy(), Y[:n_out].T.copy(), int(fired), y_end.copy(), nfev, nsteps,
-                float(t_hit[0]))
+                float(t_hit[0]), toggles)

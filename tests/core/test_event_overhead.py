@@ -26,6 +26,7 @@ import pytest
 import acausal as ac
 from acausal.cli import simulate_kwargs
 from acausal.compiler.observed import _subset_source_ast, statement_table, subset_source
+from acausal.simulate import events as events_mod
 from acausal.simulate.events import HybridRunner
 from acausal.simulate.modes import active_guards, relation_value, relation_values
 import b4
@@ -267,6 +268,9 @@ def test_memoised_guards_equal_freshly_built_ones(monkeypatch, name):
     cm._memo.pop("guard_plans", None)
     with monkeypatch.context() as mp:
         mp.setattr(HybridRunner, "_guard_functions", checked)
+        # every segment built by the event loop (a relation toggled inside the kernel starts none: those are
+        # tests/core/test_kernel_toggles.py's)
+        mp.setattr(events_mod, "KERNEL_TOGGLES", False)
         first = ac.simulate(cm, t_end, **opts)
         second = ac.simulate(cm, t_end, **opts)             # every plan from the memo
     assert stats["segments"] == first.stats["n_segments"] + second.stats["n_segments"]
