@@ -787,36 +787,57 @@ class HybridRunner:
         """The relation toggles the compiled kernel made inside a segment (`jit._kernel`), taken in order as
         the event loop would have taken the events: each is kept when this instant's event iteration would
         have done nothing but toggle that relation, decided on the kernel's evaluation after the toggle with
-        the event loop's own functions: the relation values from their guards (`_relations`, which also keeps
-        their round-off scale), every component's `decide` and `rest_candidate`, as the first iteration of
-        `_iterate` and `_decide` run them; then the blow-up check at the crossing, the records of the part
-        before it and of the event point, and the chatter check, as `_segment` and `_event_instant` make
-        them. At the first toggle it would not have made, the kernel's run after that crossing is dropped and
-        the crossing ends the segment (the ordinary event iteration takes it).
+        the event loop's own rules: the relation values from their guards' signs with the round-off scale
+        (`_relations`, for all toggles at once: `_toggled_relations`), every component's `decide` and
+        `rest_candidate` (`_only_toggles`), as the first iteration of `_iterate` and `_decide` run them; then
+        the blow-up check at the crossing, the records of the part before it and of the event point, and the
+        chatter check, as `_segment` and `_event_instant` make them. At the first toggle it would not have
+        made, the kernel's run after that crossing is dropped and the crossing ends the segment (the ordinary
+        event iteration takes it).
 
         Returns (the last part as a segment result, its discrete values, its time midpoint, toggles kept)."""
         rows, rels, times, states, fulls, nfevs, samples, _, runner = toggles
         names = list(self.ev.num.discrete_names)
         t_all, y_all = sol.t, sol.y
-        start, kept = 0, 0
-        for j in range(len(rows)):
-            r, t_j, y_j, full = int(rels[j]), float(times[j]), states[j], fulls[j]
-            d_new = d.copy()
-            slot = self.rel_slots[r]
-            d_new[slot] = 1.0 - d_new[slot]
-            if not self._only_toggles(t_j, full, d_new, r, names):
+        n_tog = len(rows)
+        rels = rels.astype(np.intp)
+        after, scales, rel_ok = self._toggled_relations(d, rels, fulls)
+        D = np.repeat(d[None, :], n_tog + 1, axis=0)          # D[j]: the discrete values after toggle j - 1
+        D[1:, self._rel_slots] = after
+        starts = np.concatenate(([0], rows[:-1])).astype(np.intp)
+        ends = rows.astype(np.intp)
+        kept = 0
+        for j in range(n_tog):
+            t_j = float(times[j])
+            if not rel_ok[j] or not self._only_toggles(t_j, fulls[j], D[j + 1], int(rels[j]), names):
                 break
-            ts, xs = t_all[start:rows[j]], y_all[:, start:rows[j]].T
-            if len(xs) and not (np.abs(xs[-1]) / self.scale).max() <= BLOWUP:
-                raise self._blowup(float(ts[-1]), xs[-1])
-            self._nsteps += max(len(ts) - 1, 0)
-            self._record(np.concatenate((ts, (t_j,))), np.concatenate((xs, y_j[None, :])), d, tmid)
-            self._record(np.array([t_j]), y_j[None, :].copy(), d_new, tmid)      # the event point
+            if ends[j] > starts[j] and not (np.abs(y_all[:, ends[j] - 1]) / self.scale).max() <= BLOWUP:
+                raise self._blowup(float(t_all[ends[j] - 1]), y_all[:, ends[j] - 1].copy())
+            self._check_chatter(t_j, [], ("rel", int(rels[j])))
+            kept = j + 1
+        tmids = np.concatenate(([tmid], 0.5 * (times + seg_end)))      # tmids[j]: part j's time midpoint
+        if kept:
+            self._gscale = scales[kept - 1]
             self._moved = set()
-            self._check_chatter(t_j, [], ("rel", r))
-            self._nseg += 1
-            d, tmid, start, kept = d_new, 0.5 * (t_j + seg_end), int(rows[j]), kept + 1
-        if kept < len(rows):
+            # parts 0 .. kept-1, each with its crossing point, then the event point in the new values
+            lens = ends[:kept] - starts[:kept]
+            self._nsteps += int(np.maximum(lens - 1, 0).sum())
+            self._nseg += kept
+            T, X = [], []
+            for j in range(kept):
+                T += [t_all[starts[j]:ends[j]], times[j:j + 1], times[j:j + 1]]
+                X += [y_all[:, starts[j]:ends[j]], states[j][:, None], states[j][:, None]]
+            which = np.empty(2 * kept, dtype=np.intp)
+            which[0::2], which[1::2] = np.arange(kept), np.arange(1, kept + 1)
+            counts = np.empty(2 * kept, dtype=np.intp)
+            counts[0::2], counts[1::2] = lens + 1, 1
+            T_out, X_out, D_out, M_out = self._out
+            T_out.append(np.concatenate(T))
+            X_out.append(np.concatenate(X, axis=1).T)
+            D_out.append(np.repeat(D[which], counts, axis=0).T)
+            M_out.append(np.repeat(tmids[:kept], lens + 2))
+        d, tmid, start = D[kept], float(tmids[kept]), int(starts[kept]) if kept < n_tog else int(ends[-1])
+        if kept < n_tog:
             # the kernel's run after the crossing of toggle `kept` is not taken: that crossing ends the segment
             j = kept
             runner.ev.nfev -= int(sol.nfev) - int(nfevs[j])
@@ -825,7 +846,7 @@ class HybridRunner:
             t_events = [np.zeros(0)] * len(sol.t_events)
             y_events = [np.zeros((0, len(states[j])))] * len(sol.t_events)
             t_events[k], y_events[k] = np.array([float(times[j])]), states[j][None, :].copy()
-            last = SegmentResult(t_all[start:rows[j]], y_all[:, start:rows[j]], t_events, y_events, 1,
+            last = SegmentResult(t_all[start:ends[j]], y_all[:, start:ends[j]], t_events, y_events, 1,
                                  "A termination event occurred.", int(nfevs[j]))
             last.fired_index = k
             self.ev.set_discrete(d)
@@ -837,17 +858,33 @@ class HybridRunner:
         runner.stats["kernel"] += kept            # one kernel call per part, as without toggles
         return last, d, tmid, kept
 
+    def _toggled_relations(self, d, rels, fulls):
+        """`_relations` at each toggle instant in turn, all at once: the relations' values after each toggle
+        (`after`, toggles x relations), the round-off scale after each (`scales`: the largest |guard| seen,
+        the toggled relation's own not updated at its instant, as `_relations(..., skip)` keeps it), and
+        whether the relation values from the guards' signs are those values (`ok`), i.e. the event iteration's
+        first pass would change no relation but the toggled one; also False where the evaluation is not
+        finite. The same elementwise comparisons as `_relations` (`modes.relation_values`), on rows."""
+        n_tog = len(rels)
+        flips = np.zeros((n_tog, self.n_rel))
+        flips[np.arange(n_tog), rels] = 1.0
+        odd = (np.cumsum(flips, axis=0) % 2.0) == 1.0
+        before = d[self._rel_slots]
+        after = np.where(odd, 1.0 - before, before)
+        g = fulls[:, self.rel_offset:self.rel_offset + self.n_rel]
+        a = np.abs(g)
+        a[np.arange(n_tog), rels] = 0.0           # the toggled relation keeps its scale at its own instant
+        scales = np.maximum.accumulate(np.vstack([np.asarray(self._gscale, dtype=float)[None, :], a]), axis=0)[1:]
+        vals = relation_values(g, after, False, initial=False, scale=scales)
+        vals[np.arange(n_tog), rels] = after[np.arange(n_tog), rels]
+        ok = np.all(vals == after, axis=1) & np.isfinite(fulls).all(axis=1)
+        return after, scales, ok
+
     def _only_toggles(self, t, full, d_new, r, names) -> bool:
-        """Whether the event iteration at instant t, after relation r's crossing (discrete values d_new, the
-        evaluation `full` there), would change nothing else: every relation keeps its value from its guard's
-        sign, no component's mode decision or rest mode changes anything (as `_iterate`'s first iteration
-        and `_decide` decide them)."""
-        if not np.isfinite(full).all():
-            return False
+        """Whether, after relation r's crossing at instant t (discrete values d_new, the evaluation `full`
+        there), no component's mode decision or rest mode changes anything (as `_iterate`'s first iteration
+        and `_decide` decide them; the relations are `_toggled_relations`')."""
         self._init = False
-        new_d = self._relations(full, d_new, r)
-        if not _same(new_d, d_new):
-            return False
         guards = full[self.n:]
         scratch = d_new.copy()
         for h, off, ng, k in zip(self.hybrid, self.guard_offsets, self._ng, self._mode_k):
