@@ -123,12 +123,10 @@ def cache_hit(spec, cache_dir):
     return {"hit": time.perf_counter() - t0, "key": cm.timings.get("signature", float("nan"))}
 
 
-def _cprofile_model(spec, top):
-    import importlib
-
+def _cprofile_compile(model, what, top, limit):
+    """The top functions of one cold compile of `model` (a fresh cache directory), by own and by cumulative
+    time."""
     import acausal as ac
-    name, kwargs = _model_spec(spec)
-    model = importlib.import_module("acausal.models." + name).model(**kwargs)
     pr = cProfile.Profile()
     with tempfile.TemporaryDirectory() as tmp:
         pr.enable()
@@ -137,8 +135,14 @@ def _cprofile_model(spec, top):
     for key in ("tottime", "cumulative"):
         s = io.StringIO()
         pstats.Stats(pr, stream=s).sort_stats(key).print_stats(top)
-        print(f"\ncProfile of one cold compile of {spec}, by {key}")
-        print("\n".join(line for line in s.getvalue().splitlines() if line.strip())[:8000])
+        print(f"\ncProfile of one cold compile {what}, by {key}")
+        print("\n".join(line for line in s.getvalue().splitlines() if line.strip())[:limit])
+
+
+def _cprofile_model(spec, top):
+    import importlib
+    name, kwargs = _model_spec(spec)
+    _cprofile_compile(importlib.import_module("acausal.models." + name).model(**kwargs), f"of {spec}", top, 8000)
 
 
 def _models(specs):
@@ -210,19 +214,8 @@ def main(argv=None):
         print(f"growth {a} -> {b} (CPU): total {k(rows[a][0], rows[b][0]):.2f}; "
               + ", ".join(f"{p} {k(rows[a][1].get(p, 0), rows[b][1].get(p, 0)):.2f}" for p in PASSES))
     if args.cprofile:
-        import acausal as ac
         from benchmarks.chain import build_chain
-        model = build_chain(args.cprofile)
-        pr = cProfile.Profile()
-        with tempfile.TemporaryDirectory() as tmp:
-            pr.enable()
-            ac.compile_model(model, cache=True, cache_dir=tmp)
-            pr.disable()
-        for key in ("tottime", "cumulative"):
-            s = io.StringIO()
-            pstats.Stats(pr, stream=s).sort_stats(key).print_stats(args.top)
-            print(f"\ncProfile of one cold compile at N = {args.cprofile}, by {key}")
-            print("\n".join(line for line in s.getvalue().splitlines() if line.strip())[:6000])
+        _cprofile_compile(build_chain(args.cprofile), f"at N = {args.cprofile}", args.top, 6000)
 
 
 if __name__ == "__main__":

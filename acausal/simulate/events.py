@@ -20,6 +20,7 @@ from .crossings import LazyDense, first_crossing, guard_vector
 from .evaluator import time_event_times
 from .compiled import _ProcessLocal, _canonical
 from .initial import gauss_newton, observed_subset
+from .jit import JitSegments
 from .modes import active_guards, decide, keeps, mode_history, relation_values, rest_candidate
 from .results import Event
 from .segment import SegmentResult
@@ -1174,7 +1175,6 @@ class HybridRunner:
         """Whether the compiled RK45 kernel toggles relations inside (`KERNEL_TOGGLES`): RK45 segments on the
         compiled kernel, without output points or a progress bar (whose event functions the kernel does not
         know)."""
-        from .jit import JitSegments
         return (KERNEL_TOGGLES and self.method == "RK45" and self.t_eval is None and not self.progress
                 and isinstance(self.segment_solver, JitSegments))
 
