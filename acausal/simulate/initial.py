@@ -40,26 +40,41 @@ def observed_subset(cm, names):
     return fn
 
 
-def gauss_newton(g, x, goal, *, max_iter: int, tol: float, weights=None, step_tol: float | None = None):
+def _within(r, tol, scale) -> bool:
+    """All |r_i| <= tol * scale_i; in Python floats for the few values an initial-value solve has (numpy's
+    reductions cost microseconds each on arrays of a few elements), the same comparisons either way."""
+    if len(r) > 16:
+        return bool(np.all(np.abs(r) <= tol * scale))
+    return all(abs(a) <= tol * b for a, b in zip(r.tolist(), scale.tolist()))
+
+
+def gauss_newton(g, x, goal, *, max_iter: int, tol: float, weights=None, step_tol: float | None = None,
+                 accept=None):
     """Least-change solution of g(x) = 0 near `x` by Gauss-Newton with forward-difference Jacobians.
 
     `g(X)` takes states as columns (n, k) and returns the residuals (m, k); `goal` scales the convergence test
     |r| <= tol (1 + |goal|). With `weights` w the step is w * argmin |J diag(w) s + r|: a state with weight 0
     does not move, and its column of J is not computed (one evaluation column per moving state, so the cost
     is that of g over k + 1 columns, k the number of states with nonzero weight). `step_tol` ends the
-    iteration when the step is negligible."""
+    iteration when the step is negligible. `accept(r)`, if given, is asked about the residual at the start
+    point (from the first iteration's evaluation, so it costs no evaluation of its own): if it says yes, `x`
+    is returned unchanged."""
     x = np.array(x, dtype=float)
     n = len(x)
     w = np.ones(n) if weights is None else np.asarray(weights, dtype=float)
     move = np.flatnonzero(w)
     k = len(move)
-    for _ in range(max_iter):
+    scale = 1.0 + np.abs(goal)
+    cols = np.arange(1, k + 1)
+    for it in range(max_iter):
         h = 1e-7 * (1.0 + np.abs(x[move]))
         X = np.repeat(x[:, None], k + 1, axis=1)
-        X[move, np.arange(1, k + 1)] += h
+        X[move, cols] += h
         G = g(X)
         r = G[:, 0]
-        if np.all(np.abs(r) <= tol * (1.0 + np.abs(goal))):
+        if it == 0 and accept is not None and accept(r):
+            break
+        if _within(r, tol, scale):
             break
         if not k:
             break
@@ -68,7 +83,7 @@ def gauss_newton(g, x, goal, *, max_iter: int, tol: float, weights=None, step_to
         step = np.zeros(n)
         step[move] = w[move] * step_s
         x = x + step
-        if step_tol is not None and np.all(np.abs(step) <= step_tol * (1.0 + np.abs(x))):
+        if step_tol is not None and _within(step, step_tol, 1.0 + np.abs(x)):
             break
     return x
 
@@ -116,8 +131,49 @@ def _state_dependencies(cm, names) -> set | None:
     return found
 
 
+def _x0_kinds(cm, keys: tuple) -> tuple | None:
+    """For the names of an `x0`: which are states (set directly) and which are other variables (solved for),
+    or None if some name is neither (then `_sort_x0` says which). Memoised per model and tuple of names."""
+    memo = cm._memo.get("x0_kinds")
+    if memo is None:
+        memo = cm._memo["x0_kinds"] = _ProcessLocal()
+    kinds = memo.get(keys)
+    if kinds is None and keys not in memo:
+        num = cm.numeric
+        index = {n: i for i, n in enumerate(num.state_names)}
+        known_names = set(num.obs_names)
+        dependent = cm.runtime.dependent_parameters
+        out = []
+        for k in keys:
+            if k in num.param_names or k in dependent:
+                out = None
+                break
+            if k in index:
+                out.append("state")
+            elif k in known_names:
+                out.append("target")
+            else:
+                out = None
+                break
+        kinds = memo[keys] = None if out is None else tuple(out)
+    return kinds
+
+
 def _sort_x0(cm, x0: dict):
     """Split `x0` into state values (direct) and values of other variables (targets); collect problems."""
+    kinds = _x0_kinds(cm, tuple(x0))
+    if kinds is not None:
+        direct, targets = {}, {}
+        for (k, v), kind in zip(x0.items(), kinds):
+            try:
+                v = float(v)
+            except (TypeError, ValueError):
+                break
+            if not math.isfinite(v):
+                break
+            (direct if kind == "state" else targets)[k] = v
+        else:
+            return direct, targets
     num = cm.numeric
     index = {n: i for i, n in enumerate(num.state_names)}
     direct, targets, problems = {}, {}, []
@@ -145,6 +201,33 @@ def _sort_x0(cm, x0: dict):
     return direct, targets
 
 
+def _solve_plan(cm, direct: tuple, names: tuple):
+    """What the solve for the targets `names` with the states `direct` given needs, from the model alone:
+    (state index, free states, their preferred flags, observed function of the targets). Memoised per model
+    and pair of name tuples."""
+    memo = cm._memo.get("initial_plans")
+    if memo is None:
+        memo = cm._memo["initial_plans"] = _ProcessLocal()
+    key = (direct, names)
+    plan = memo.get(key)
+    if plan is None:
+        num = cm.numeric
+        index = {n: i for i, n in enumerate(num.state_names)}
+        try:
+            deps = _state_dependencies(cm, names)
+        except (AttributeError, RuntimeError):          # stages not readable: every free state may matter
+            deps = None
+        # only the states the targets depend on can move (the least-change step is zero for the others), so
+        # the Jacobian has one column per such state, not one per state of the model
+        given = set(direct)
+        free = [i for i, n in enumerate(num.state_names) if n not in given and (deps is None or n in deps)]
+        variables = cm.runtime.variables
+        pref = np.array([bool(variables.get(num.state_names[i]) is not None
+                              and variables[num.state_names[i]].prefer_state) for i in free], dtype=bool)
+        plan = memo[key] = (index, free, pref, observed_subset(cm, list(names)))
+    return plan
+
+
 def initial_state(cm, ev, x0: dict | None, t0: float) -> np.ndarray:
     """Initial state vector: default starts, state values by name, and non-state values fixed by solving.
 
@@ -155,30 +238,30 @@ def initial_state(cm, ev, x0: dict | None, t0: float) -> np.ndarray:
     if not x0:
         return x
     direct, targets = _sort_x0(cm, x0)
-    index = {n: i for i, n in enumerate(num.state_names)}
+    if not targets:
+        index = {n: i for i, n in enumerate(num.state_names)}
+        for k, v in direct.items():
+            x[index[k]] = v
+        return x
+    names = tuple(targets)
+    index, free, pref, obs = _solve_plan(cm, tuple(direct), names)
     for k, v in direct.items():
         x[index[k]] = v
-    if not targets:
-        return x
-    names = list(targets)
-    try:
-        deps = _state_dependencies(cm, names)
-    except (AttributeError, RuntimeError):          # stages not readable: every free state may matter
-        deps = None
-    # only the states the targets depend on can move (the least-change step is zero for the others), so
-    # the Jacobian has one column per such state, not one per state of the model
-    free = [i for i, n in enumerate(num.state_names) if n not in direct and (deps is None or n in deps)]
-    obs = observed_subset(cm, names)
     goal = np.array([targets[n] for n in names])
+    scale = 1.0 + np.abs(goal)
+    t_cols, tm_cols = {}, {}
 
     seen = {}                       # residuals at the points already evaluated (column 0 of each call)
 
     def g(xf_cols):
-        X = np.repeat(x[:, None], xf_cols.shape[1], axis=1)
+        c = xf_cols.shape[1]
+        X = np.repeat(x[:, None], c, axis=1)
         X[free] = xf_cols
-        Wm = ev.work_matrix(np.full(xf_cols.shape[1], t0), X.T, None, np.full(xf_cols.shape[1], ev.W[1]))
+        if c not in t_cols:
+            t_cols[c], tm_cols[c] = np.full(c, t0), np.full(c, ev.W[1])
+        Wm = ev.work_matrix(t_cols[c], X.T, None, tm_cols[c])
         o = obs(Wm, blocks_fn(ev, Wm))
-        G = np.empty((len(names), xf_cols.shape[1]))
+        G = np.empty((len(names), c))
         for i, n in enumerate(names):
             G[i] = o[n]                           # a value that does not depend on the states: broadcast
         G -= goal[:, None]
@@ -193,23 +276,25 @@ def initial_state(cm, ev, x0: dict | None, t0: float) -> np.ndarray:
         return r if r is not None else g(np.asarray(xf, dtype=float)[:, None])[:, 0]
 
     def met(xf, tol):
-        return np.all(np.abs(residual(xf)) <= tol * (1.0 + np.abs(goal)))
+        return _within(residual(xf), tol, scale)
 
-    variables = cm.runtime.variables
-    pref = np.array([bool(variables.get(num.state_names[i]) is not None and variables[num.state_names[i]].prefer_state)
-                     for i in free], dtype=bool)
     xf = x[free].copy()
     if free:
         if not pref.all():          # (with every free state preferred nothing could move: go on to all of them)
             xf = gauss_newton(g, xf, goal, max_iter=30, tol=1e-12, weights=np.where(pref, 0.0, 1.0),
                               step_tol=1e-14)
-        if not met(xf, 1e-8):
-            xf = gauss_newton(g, x[free], goal, max_iter=30, tol=1e-12, weights=np.ones(len(free)),
-                              step_tol=1e-14)
+            if not met(xf, 1e-8):
+                xf = gauss_newton(g, x[free], goal, max_iter=30, tol=1e-12, weights=np.ones(len(free)),
+                                  step_tol=1e-14)
+        else:
+            # the start values may already satisfy the targets: that test is read from the first evaluation
+            # of the solve, which is at the start values
+            xf = gauss_newton(g, xf, goal, max_iter=30, tol=1e-12, weights=np.ones(len(free)),
+                              step_tol=1e-14, accept=lambda r: _within(r, 1e-8, scale))
         # least-squares round-off: a state the solve moved by a negligible amount keeps its start value
         x_start = x[free]
         tiny = np.abs(xf - x_start) <= 1e-10 * max(1.0, float(np.max(np.abs(xf))))
-        if np.any(tiny):
+        if tiny.any() and not np.array_equal(xf[tiny], x_start[tiny]):
             trial = np.where(tiny, x_start, xf)
             if met(trial, 1e-8):
                 xf = trial

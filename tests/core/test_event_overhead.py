@@ -12,7 +12,11 @@
   `modes.relation_value` element by element, including zeros of either sign, round-off-sized guards and NaN;
 * a segment's guard set-up and its round-off crossing check reuse the event iteration's last evaluation
   where it was taken at the segment's start (same instant, state, modes and time midpoint): whole runs are
-  bit-identical to runs where nothing is reused, with fewer evaluations.
+  bit-identical to runs where nothing is reused, with fewer evaluations;
+* the initial-value solve's plan (free states, their preference, the observed slice) is memoised per model and
+  set of given names, the kinds of the x0 names too: the values are still checked at every call, a state given
+  in one call and solved for in another gets its own plan, start values that satisfy the targets stay exactly,
+  and the Python-float convergence test is numpy's comparison.
 """
 
 from __future__ import annotations
@@ -169,6 +173,7 @@ def test_initial_state_equals_the_full_function_path(monkeypatch, name):
     assert any(k not in num.state_names for k in x0)          # a target that is not a state: solved for
     sliced = solve()
     with monkeypatch.context() as mp:
+        cm._memo.pop("initial_plans", None)          # the solve's plan holds the observed function it took
         calls = _full_observed(mp)
         reference = solve()
         assert calls["n"] >= 1
@@ -188,6 +193,7 @@ def test_runs_with_reinitialisations_equal_the_full_function_path(monkeypatch):
         reinit_targets.extend(n for n in reinits if n not in self.ev.num.state_names)
         return original(self, t, x, d, reinits)
     with monkeypatch.context() as mp:
+        cm._memo.pop("initial_plans", None)
         calls = _full_observed(mp)
         mp.setattr(HybridRunner, "_reinit", recording)
         reference = ac.simulate(cm, t_end, **opts)
@@ -332,3 +338,79 @@ def test_reusing_the_event_iterations_evaluation_changes_nothing(name, monkeypat
         assert np.array_equal(reused[s], plain[s])
     assert [str(e) for e in reused.events] == [str(e) for e in plain.events]
     assert n_reused < calls["n"]
+
+
+# -- the initial-value solve's memoised plan and its cheaper checks ------------------------------------------
+
+def _two_mass_gear():
+    from acausal.library.rotational import IdealGear, Inertia, SpringDamper, Fixed
+    m = ac.Model("initial_plan")
+    j1 = m.add(Inertia("j1", J=0.1))
+    gear = m.add(IdealGear("gear", ratio=4.0))
+    j2 = m.add(Inertia("j2", J=2.0))
+    s = m.add(SpringDamper("s", c=50.0, d=0.5))
+    g = m.add(Fixed("g"))
+    m.connect(j1.flange_b, gear.flange_a)
+    m.connect(gear.flange_b, j2.flange_a)
+    m.connect(j2.flange_b, s.flange_a)
+    m.connect(s.flange_b, g.flange)
+    return ac.compile_model(m, cache=False)
+
+
+def test_x0_errors_after_the_names_are_memoised():
+    """The kinds of the x0 names are memoised per model; the values are still checked at every call, and a
+    wrong name still gets the full error."""
+    cm = _two_mass_gear()
+    res = ac.simulate(cm, 0.01, x0={"j1.w": 8.0})
+    assert res["j1.w"][0] == pytest.approx(8.0) and res["j2.w"][0] == pytest.approx(2.0)
+    with pytest.raises(ac.ModelError, match=r"j1\.w = nan is not finite"):
+        ac.simulate(cm, 0.01, x0={"j1.w": float("nan")})
+    with pytest.raises(ac.ModelError, match=r"j1\.w = 'fast' is not a number"):
+        ac.simulate(cm, 0.01, x0={"j1.w": "fast"})
+    with pytest.raises(ac.ModelError, match=r"j1\.ww is not a variable.*did you mean j1\.w"):
+        ac.simulate(cm, 0.01, x0={"j1.ww": 8.0})
+    with pytest.raises(ac.ModelError, match=r"s\.c is a parameter"):
+        ac.simulate(cm, 0.01, x0={"s.c": 8.0})
+    # the same names as the first call, other values: solved again, not taken from the first solve
+    res = ac.simulate(cm, 0.01, x0={"j1.w": -4.0})
+    assert res["j1.w"][0] == pytest.approx(-4.0) and res["j2.w"][0] == pytest.approx(-1.0)
+
+
+def test_plans_are_per_set_of_given_names():
+    """The states given by name decide which states the solve may move: each set of names has its own plan
+    (states s.phi_rel, s.w_rel; j2.w = s.w_rel up to sign, j1.w = 4 j2.w)."""
+    cm = _two_mass_gear()
+    assert set(cm.numeric.state_names) == {"s.phi_rel", "s.w_rel"}
+    b = ac.simulate(cm, 1e-3, x0={"j1.w": 12.0})                       # s.w_rel is solved for
+    assert b["j1.w"][0] == pytest.approx(12.0) and b["j2.w"][0] == pytest.approx(3.0)
+    w_rel = float(b["s.w_rel"][0])
+    a = ac.simulate(cm, 1e-3, x0={"s.w_rel": w_rel, "j1.w": 12.0})     # given, and consistent with j1.w
+    assert np.array_equal(a.x[0], b.x[0])
+    with pytest.raises(ac.ModelError, match=r"(?s)Conflicting initial values.*j1\.w = 12 \(reached 24\)"):
+        ac.simulate(cm, 1e-3, x0={"s.w_rel": 2.0 * w_rel, "j1.w": 12.0})   # given: s.w_rel cannot move
+    c = ac.simulate(cm, 1e-3, x0={"j1.w": 12.0})                       # the first plan again
+    assert np.array_equal(c.x[0], b.x[0])
+
+
+def test_start_values_that_already_satisfy_the_targets_stay_exactly():
+    """The solve's first evaluation is at the start values: when they satisfy the targets, nothing moves
+    (the same as testing them before the solve, without the extra evaluation); a target off them moves them."""
+    cm = _two_mass_gear()
+    start = ac.simulate(cm, 1e-3)
+    w1 = float(start["j1.w"][0])
+    res = ac.simulate(cm, 1e-3, x0={"j1.w": w1})
+    assert np.array_equal(res.x[0], start.x[0])
+    res = ac.simulate(cm, 1e-3, x0={"j1.w": w1 + 1.0})
+    assert res["j1.w"][0] == pytest.approx(w1 + 1.0)
+
+
+@pytest.mark.parametrize("size", [1, 3, 16, 17, 40])
+def test_within_is_numpys_comparison(size):
+    rng = np.random.default_rng(size)
+    for _ in range(50):
+        r = rng.normal(size=size) * 10.0 ** rng.integers(-14, 2, size=size)
+        scale = 1.0 + np.abs(rng.normal(size=size))
+        if size > 2:
+            r[rng.integers(size)] = rng.choice([np.nan, np.inf, -np.inf, 0.0, -0.0])
+        for tol in (1e-12, 1e-8, 1.0):
+            assert initial_mod._within(r, tol, scale) == bool(np.all(np.abs(r) <= tol * scale))
