@@ -1006,13 +1006,19 @@ class HybridRunner:
         M = np.concatenate(M_out) if M_out else np.array([t0])
         # a point is dropped when it equals the one before it in time, state, discrete values and (where
         # conditions on time exist) segment midpoint: the same element-wise comparisons as point by point
-        keep = np.ones(len(T), dtype=bool)
+        # (only a point at the same time as the one before can be a duplicate: the rest is compared there)
         if len(T) > 1:
-            dup = (T[1:] == T[:-1]) & np.all(X[1:] == X[:-1], axis=1) & np.all(D[:, 1:] == D[:, :-1], axis=0)
-            if self._has_time_conditions:
-                dup &= M[1:] == M[:-1]
-            keep[1:] = ~dup
-        T, X, D, M = T[keep], X[keep], D[:, keep], M[keep]
+            i = np.flatnonzero(T[1:] == T[:-1])
+            if len(i):
+                dup = np.all(X[i + 1] == X[i], axis=1) & np.all(D[:, i + 1] == D[:, i], axis=0)
+                if self._has_time_conditions:
+                    dup &= M[i + 1] == M[i]
+                if dup.any():
+                    keep = np.ones(len(T), dtype=bool)
+                    keep[i[dup] + 1] = False
+                    T, X, D, M = T[keep], X[keep], D[:, keep], M[keep]
+        if X_out and len(X_out) == 1 and X is X_out[0]:
+            X = np.ascontiguousarray(X)          # (its own array, not a view of the last segment's output)
         modes = {}
         for h in self.hybrid:
             modes.update(mode_history(h, D, self.cm.numeric.discrete_names))

@@ -75,6 +75,8 @@ def _check_finite_start(cm, ev, x, t0):
         return
     with np.errstate(all="ignore"):
         f = ev.full(t0, x)[:num.n_states]
+    if np.isfinite(f).all():
+        return
     bad = [f"der({num.state_names[i]})" for i in range(num.n_states) if not np.isfinite(f[i])]
     if bad:
         raise SimulationError(
