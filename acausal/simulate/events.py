@@ -388,7 +388,7 @@ class HybridRunner:
         for h, off, ng, k in zip(self.hybrid, self.guard_offsets, self._ng, self._mode_k):
             if d[k] != d0[k]:
                 continue                       # it switched at this instant: its own decision stands
-            new = rest_candidate(h, guards[off:off + ng], d, names)
+            new = rest_candidate(h, guards[off:off + ng], d, names, k)
             if new is not None:
                 cand[k] = h.labels.index(new)
                 offered.append(Event(t, h.component, h.labels[int(round(d[k]))], new, "at rest"))
@@ -892,7 +892,7 @@ class HybridRunner:
             vals = guards[off:off + ng]
             if decide(h, t, vals, d_new, scratch, False, names, None, first=True, k=k):
                 return False
-            if rest_candidate(h, vals, d_new, names) is not None:
+            if rest_candidate(h, vals, d_new, names, k) is not None:
                 return False
         return True
 

@@ -28,6 +28,29 @@ def active_guards(spec, d, discrete_names) -> list:
     return active
 
 
+def _spec_info(spec) -> tuple:
+    """(probe names, number of guards, guard index -> name of the first transition it belongs to) of `spec`,
+    read from it once (kept on the spec: plain data, which does not change after the compile)."""
+    info = spec.__dict__.get("_decide_info")
+    if info is None:
+        fired_names = {}
+        for a, b, g, r, n in spec.transitions:
+            fired_names.setdefault(g, n)
+        info = spec.__dict__["_decide_info"] = (tuple(name for name, _ in spec.probes), len(spec.guards),
+                                                 fired_names)
+    return info
+
+
+def _values(spec, vals) -> ModeValues:
+    """The guard and probe values `vals` as `decide()` takes them (Python floats)."""
+    probe_names, ng, _ = _spec_info(spec)
+    vals = vals.tolist() if isinstance(vals, np.ndarray) else [float(x) for x in vals]
+    values = ModeValues(zip(probe_names, vals[ng:]))
+    values.guards = vals[:ng]
+    values.fired = None
+    return values
+
+
 def decide(spec, t, vals, d, new_d, initial, discrete_names, fired=None, first=True, k=None) -> list:
     """Decide the mode of `spec`'s component at an event instant (writes it into `new_d`).
 
@@ -37,11 +60,9 @@ def decide(spec, t, vals, d, new_d, initial, discrete_names, fired=None, first=T
     if k is None:
         k = discrete_names.index(spec.mode_var)
     m = int(round(float(d[k])))
-    ng = len(spec.guards)
-    vals = vals.tolist() if isinstance(vals, np.ndarray) else [float(x) for x in vals]
-    values = ModeValues(zip([name for name, _ in spec.probes], vals[ng:]))
-    values.guards = vals[:ng]
-    values.fired = None if fired is None else next((n for a, b, g, r, n in spec.transitions if g == fired), None)
+    values = _values(spec, vals)
+    if fired is not None:
+        values.fired = _spec_info(spec)[2].get(fired)
     if fired is not None:
         values.guards[fired] = max(values.guards[fired], 0.0) + 1e-300
     label = spec.labels[m]
@@ -78,28 +99,25 @@ def keeps(spec, vals, label) -> bool:
     values), would stay in it at an event instant (its `decide`, or else no guard of a transition out of
     `label` above 0): the self-consistency of a candidate mode in the mixed-system search."""
     m = spec.labels.index(label)
-    ng = len(spec.guards)
-    values = ModeValues({name: float(vals[ng + i]) for i, (name, _) in enumerate(spec.probes)})
-    values.guards = [float(x) for x in vals[:ng]]
-    values.fired = None
+    values = _values(spec, vals)
     new = spec.instance.decide(label, values, False)
     if new is None:
         return not any(a == m and a != b and values.guards[g] > 0 for a, b, g, r, n in spec.transitions)
     return new == label
 
 
-def rest_candidate(spec, vals, d, discrete_names):
+def rest_candidate(spec, vals, d, discrete_names, k=None):
     """The mode a component offers at an event when it is at rest in a mode that its own guards would not
     leave (a friction element sliding at zero speed, at its torque limit, because another element holds the
-    body): its `rest_mode(mode, values)` hook, if it has one. None when it offers nothing else."""
+    body): its `rest_mode(mode, values)` hook, if it has one. None when it offers nothing else. `k`: the
+    position of its mode variable in `discrete_names` (looked up when not given)."""
     hook = getattr(spec.instance, "rest_mode", None)
     if hook is None:
         return None
-    m = int(round(float(d[discrete_names.index(spec.mode_var)])))
-    ng = len(spec.guards)
-    values = ModeValues({name: float(vals[ng + i]) for i, (name, _) in enumerate(spec.probes)})
-    values.guards = [float(x) for x in vals[:ng]]
-    values.fired = None
+    if k is None:
+        k = discrete_names.index(spec.mode_var)
+    m = int(round(float(d[k])))
+    values = _values(spec, vals)
     label = spec.labels[m]
     new = hook(label, values)
     return None if new is None or new == label else new
