@@ -486,7 +486,7 @@ class HybridRunner:
                 if self._settled is not None:       # where it was taken: the next segment's start can use it
                     self._settled_key = (t, float(self.ev.W[1]), x.tobytes(), d.tobytes())
                 return d, x, changes
-            toggled.update(k for k, s in enumerate(self.rel_slots) if new_d[s] != d[s])
+            toggled.update(np.flatnonzero(new_d[self._rel_slots] != d[self._rel_slots]).tolist())
             d = new_d
             initial = False
         comps = sorted({c.component for c in changes[-2 * len(self.hybrid):]})
