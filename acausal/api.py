@@ -176,8 +176,9 @@ def simulate(compiled: CompiledModel, t_end: float, *, t_start: float = 0.0, x0:
 
         For "RK45" and "BDF" each segment runs in one call of a compiled kernel (`acausal.simulate.jit`:
         the same formulas, step control, guards and root finding in numba machine code calling the model's
-        LLVM functions) where it applies: LLVM backend, linear run-time loops, no external inputs, numba
-        installed, no progress bar, `ACAUSAL_JIT` not "0". Otherwise the Python segments above run;
+        LLVM functions, the run-time loops included: linear ones solved, nonlinear ones iterated by Newton's
+        method) where it applies: LLVM backend, no external inputs, numba installed, no progress bar,
+        `ACAUSAL_JIT` not "0". Otherwise the Python segments above run;
         `res.stats` has `segments_compiled` or `jit_fallback` (the reason).
 
         "CVODES" and "compiled" run SUNDIALS CVODES through CasADi (`acausal.simulate.compiled`): the

@@ -42,10 +42,17 @@ class NewtonStage:
             J = self._jacobian(W, r, len(z))
             dz = None
             if not singular:
-                try:
-                    dz = np.linalg.solve(J, -r)
-                except np.linalg.LinAlgError:
-                    singular = True
+                if len(z) <= 4:          # the arithmetic of the compiled kernels' stages (simulate._jit_kernels)
+                    dz = _small_solve(J.ravel().tolist() + (-r).tolist(), len(z))
+                    if dz is None:
+                        singular = True
+                    else:
+                        dz = np.array(dz)
+                else:
+                    try:
+                        dz = np.linalg.solve(J, -r)
+                    except np.linalg.LinAlgError:
+                        singular = True
             if dz is None or not np.all(np.isfinite(dz)):
                 singular = True
                 dz = np.linalg.lstsq(J, -r, rcond=None)[0]        # the minimum-norm step

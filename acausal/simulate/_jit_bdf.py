@@ -587,3 +587,8 @@ def bdf_segment(W, fin, st, st_k, st_off, st_slots, y0, t0, t_bound, rtol, atol,
     S[S_CURRENT] = 1.0 if current else 0.0
     y_end[:] = y
     return status, n_out, t, fired, teval_i
+
+
+from . import _jit_kernels as _kernels_mod, bdf as _bdf_mod, crossings as _crossings, segment as _segment_mod  # noqa: E402
+
+_kernels_mod.depend_on_sources(globals(), _kernels_mod, _bdf_mod, _crossings, _segment_mod)

@@ -113,20 +113,77 @@ def _solve(v, k):
     return True
 
 
+# stage kinds (column STAGE_KIND of the stage table `st`)
+STAGE_LINEAR, STAGE_NEWTON, STAGE_NEWTON_FD = 0, 1, 2
+STAGE_KIND = 4
+NEWTON_ITER = 60                  # as compiler.stages.NewtonStage.run
+
+
+@njit(cache=True, error_model="numpy")
+def _newton(row, k, o, st_slots, W, buf):
+    """A torn nonlinear loop residual(W) = 0 for W[st_slots[o:o + k]] by Newton's method from the values W
+    holds, as `compiler.stages.NewtonStage.run` iterates: the compiled Jacobian (kind STAGE_NEWTON) or forward
+    differences with steps 1e-7 (1 + |z_j|) (STAGE_NEWTON_FD), the step from `_solve` (the arithmetic of
+    `_small_solve`, which the Python stage also uses up to 4 unknowns), done when every |dz| <= 1e-12 (1 + |z|).
+    buf: [J (k*k) | -r, then dz (k) | r (k) | perturbed r (k)]. False when the matrix is singular, a step is
+    not finite or the iteration does not converge: the Python stage then decides (its minimum-norm steps,
+    its errors)."""
+    kk = k * k
+    r = buf[kk + k:kk + 2 * k]
+    rp = buf[kk + 2 * k:kk + 3 * k]
+    for _ in range(NEWTON_ITER):
+        call_llvm(row[0], r, W, row[1])
+        if row[STAGE_KIND] == STAGE_NEWTON:
+            call_llvm(row[2], buf, W, row[3])
+        else:
+            for j in range(k):
+                sj = st_slots[o + j]
+                zj = W[sj]
+                h = 1e-7 * (1.0 + abs(zj))
+                W[sj] = zj + h
+                call_llvm(row[0], rp, W, row[1])
+                W[sj] = zj
+                for i in range(k):
+                    buf[i * k + j] = (rp[i] - r[i]) / h
+        for i in range(k):
+            buf[kk + i] = -r[i]
+        if not _solve(buf, k):
+            return False
+        done = True
+        for i in range(k):
+            dz = buf[kk + i]
+            if not math.isfinite(dz):
+                return False
+            si = st_slots[o + i]
+            z = W[si] + dz
+            W[si] = z
+            if not abs(dz) <= 1e-12 * (1.0 + abs(z)):
+                done = False
+        if done:
+            return True
+    return False
+
+
 @njit(cache=True, error_model="numpy")
 def evaluate(t, y, W, fin, st, st_k, st_off, st_slots, buf, out):
-    """[x' | guards | relations] at (t, y) into `out`: the linear stages, then the final function. W is the
-    work vector [t, t_mid | x | u | p | d | z]; fin = (address, user data); st: (n_stages, 2) addresses and
-    user data. False when a stage's matrix is singular (the Python path then decides what to do)."""
+    """[x' | guards | relations] at (t, y) into `out`: the stages, then the final function. W is the work
+    vector [t, t_mid | x | u | p | d | z]; fin = (address, user data, outputs, buffer size); st: one row per
+    stage, (function address, user data, Jacobian address, user data, kind): a linear stage's function gives
+    [A | b] (solved by `_solve`), a Newton stage's its residual (`_newton`). False when a stage's matrix is
+    singular or its iteration fails (the Python path then decides what to do)."""
     W[0] = t
     for i in range(y.size):
         W[2 + i] = y[i]
     for s in range(st_k.size):
         k = st_k[s]
+        o = st_off[s]
+        if st[s, STAGE_KIND] != STAGE_LINEAR:
+            if not _newton(st[s], k, o, st_slots, W, buf):
+                return False
+            continue
         call_llvm(st[s, 0], buf, W, st[s, 1])
         if not _solve(buf, k):
             return False
-        o = st_off[s]
         for i in range(k):
             W[st_slots[o + i]] = buf[k * k + i]
     call_llvm(fin[0], out, W, fin[1])
@@ -629,3 +686,30 @@ def segment_toggling(W, fin, st, st_k, st_off, st_slots, y0, t0, t_bound, rtol, 
         y = y_end.copy()
         h = 0.0
         state[1] = 1
+
+
+def depend_on_sources(namespace: dict, *modules) -> None:
+    """Make the on-disk cache of the numba functions in `namespace` go stale when any of `modules`' source
+    files changes, not only their own file. numba keys a cached function by its own file's stamp
+    (modification time and size), but a kernel compiles the functions and constants it takes from other
+    modules into itself: the BDF kernels hold `evaluate` and the guard scan of this module, these kernels
+    the Dormand-Prince tableau of `segment`. Without this, editing one of those files leaves machine code of
+    the old version in the other's cache, silently. Uses numba's cache index stamp (`IndexDataCacheFile.
+    _source_stamp`, compared for equality when the index is loaded); where a numba version has no such
+    attribute nothing changes, and `tests/core/test_jit.py` says so."""
+    import hashlib
+    import os
+    extra = []
+    for mod in modules:
+        with open(mod.__file__, "rb") as f:
+            extra.append((os.path.basename(mod.__file__), hashlib.sha256(f.read()).hexdigest()))
+    for obj in list(namespace.values()):
+        cf = getattr(getattr(obj, "_cache", None), "_cache_file", None)
+        if cf is not None and hasattr(cf, "_source_stamp") and not getattr(cf, "_acausal_deps", False):
+            cf._source_stamp = (cf._source_stamp, tuple(extra))
+            cf._acausal_deps = True
+
+
+from . import crossings as _crossings, segment as _segment_mod  # noqa: E402  (the modules read above)
+
+depend_on_sources(globals(), _crossings, _segment_mod)

@@ -4,16 +4,17 @@ the root finding in machine code.
 The default method, RK45, integrates each segment between events with `segment.solve_segment` (Python
 arithmetic, numpy per step). Where this module applies, `JitSegments` does the same work in a numba kernel
 (`acausal.simulate._jit_kernels`) that calls the model's own LLVM functions (the right-hand side with its
-guards and relations, and the matrices of the torn linear loops) through their addresses: the same
+guards and relations, the matrices of the torn linear loops, the residuals and Jacobians of the nonlinear
+ones) through their addresses: the same
 formulas, step-size control, inner guard samples, Brent root finding and report just past a crossing, so
 the same steps, events and modes, up to the round-off of a different summation order. The event loop
 (mode decisions, event iteration, restarts) stays in Python: a segment is one call of the kernel.
 
-It applies to models whose functions symengine compiled to LLVM (the default backend), whose run-time
-blocks are linear (no Newton block) and that have no external inputs (Python functions of time);
-`applicability` names what stops it. Otherwise, and for a segment where a loop's matrix turns singular
-(the Python path then decides: minimum-norm split, another mode or an error), the Python segment
-integrator runs. `ACAUSAL_JIT=0` switches it off.
+It applies to models whose functions symengine compiled to LLVM (the default backend) and that have no
+external inputs (Python functions of time); `applicability` names what stops it. Otherwise, and for a
+segment where a loop's matrix turns singular or a nonlinear loop's Newton iteration fails (the Python path
+then decides: minimum-norm split, another mode or an error), the Python segment integrator runs.
+`ACAUSAL_JIT=0` switches it off.
 
 The kernels are compiled once per installation (a few seconds) and cached on disk; nothing is compiled per
 model. `kernel_evaluator` gives the same evaluation (torn loops, then the final function) for single calls
@@ -85,10 +86,12 @@ def applicability(cm) -> str | None:
     if not _is_llvm(num.final):
         return f"the model's functions are not LLVM-compiled (backend {num.backend!r})"
     for s in num.stages:
-        if not isinstance(s, LinearStage):
-            return f"a run-time Newton block ({', '.join(s.names)})"
-        if not _is_llvm(s.Ab):
-            return f"a run-time linear block not LLVM-compiled ({', '.join(s.names)})"
+        if isinstance(s, LinearStage):
+            if not _is_llvm(s.Ab):
+                return f"a run-time linear block not LLVM-compiled ({', '.join(s.names)})"
+        elif not (_is_llvm(getattr(s, "residual", None))
+                  and (s.jacobian is None or _is_llvm(s.jacobian))):
+            return f"a run-time Newton block not LLVM-compiled ({', '.join(s.names)})"
     if not numba_available():
         return "numba is not installed (pip install numba)"
     return None
@@ -114,13 +117,25 @@ def _model_arrays(cm):
 
 def _build_model_arrays(cm):
     num = cm.numeric
-    keep = [num.final] + [s.Ab for s in num.stages]
+    K = _kernels()
+    keep = [num.final]
+    rows = []
+    for s in num.stages:
+        if isinstance(s, LinearStage):
+            keep.append(s.Ab)
+            rows.append([*_address(s.Ab), 0, 0, K.STAGE_LINEAR])
+        elif s.jacobian is None:
+            keep.append(s.residual)
+            rows.append([*_address(s.residual), 0, 0, K.STAGE_NEWTON_FD])
+        else:
+            keep += [s.residual, s.jacobian]
+            rows.append([*_address(s.residual), *_address(s.jacobian), K.STAGE_NEWTON])
     fp, fu = _address(num.final)
     n_out = num.n_states + num.n_guards + num.n_relations
     ks = [len(s.slots) for s in num.stages]
-    buf = max([k * k + k for k in ks], default=1)
+    buf = max([k * k + (k if isinstance(s, LinearStage) else 3 * k) for k, s in zip(ks, num.stages)], default=1)
     fin = np.array([fp, fu, n_out, buf], dtype=np.int64)
-    st = np.array([_address(s.Ab) for s in num.stages], dtype=np.int64).reshape(-1, 2)
+    st = np.array(rows, dtype=np.int64).reshape(-1, 5)
     st_k = np.array(ks, dtype=np.int64)
     st_off = np.cumsum([0] + ks[:-1]).astype(np.int64) if ks else np.zeros(0, dtype=np.int64)
     st_slots = (np.concatenate([np.asarray(s.slots, dtype=np.int64) for s in num.stages])

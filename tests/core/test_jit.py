@@ -122,17 +122,25 @@ def test_long_segment_closed_form(monkeypatch, n_points):
         np.testing.assert_array_equal(b.t, kw["t_eval"])
 
 
-def test_not_applicable_runs_python_and_says_why():
-    """A run-time Newton block (LossyGear) and an external input keep the Python segments, with the reason."""
+def test_newton_loop_runs_in_the_kernel_as_in_python(monkeypatch):
+    """MSL LossyGearDemo1 has a run-time Newton block (the gear's mesh-friction loop, gear.s_a and
+    gear.flange_a.tau, with a compiled Jacobian): the kernels iterate it themselves (`_jit_kernels._newton`,
+    the Python stage's iteration and elimination). Same steps, events, modes and states as the Python path."""
     from acausal.models.msl import lossy_gear_demo1 as mod
     from acausal.cli import simulate_kwargs
+    from acausal.compiler.stages import NewtonStage
     cm = ac.compile_model(mod.model())
-    why = applicability(cm)
-    assert why is not None and "Newton" in why
+    assert any(isinstance(s, NewtonStage) and s.jacobian is not None for s in cm.numeric.stages)
+    assert applicability(cm) is None
     kw = simulate_kwargs(mod)
-    res = ac.simulate(cm, 0.05, **{k: v for k, v in kw.items() if k != "t_end"})
-    assert res.stats["jit_fallback"] == why and "segments_compiled" not in res.stats
+    t_end = kw.pop("t_end")
+    a, b = _both(monkeypatch, cm, t_end, **kw)
+    assert b.stats["segments_python"] == 0 and len(b.events) >= 4
+    _same_run(cm, a, b, rtol=1e-9)
 
+
+def test_not_applicable_runs_python_and_says_why():
+    """An external input keeps the Python segments, with the reason."""
     m = ac.Model("driven")
     src = m.add(Torque("src"))
     j = m.add(Inertia("j", J=0.5))
@@ -191,3 +199,30 @@ def test_kernel_evaluation_for_the_implicit_methods(monkeypatch):
     for _ in range(20):
         x = rng.normal(size=num.n_states) * nom
         np.testing.assert_array_equal(ker.full(0.1, x), py.full(0.1, x))
+
+
+def test_kernel_caches_go_stale_with_the_sources_compiled_into_them(tmp_path):
+    """numba keys a cached function by its own file only; the BDF kernels compile `_jit_kernels.evaluate`
+    (and the guard scan) into themselves, the RK45 kernels the tableau of `segment`. Their cache stamps hold
+    the hashes of those files too (`_jit_kernels.depend_on_sources`): an index written under today's stamps
+    loads, and the same index read with another hash of a dependency is stale (before, an edit of
+    `_jit_kernels.py` left the old `evaluate` in the BDF kernels' cache, silently)."""
+    import hashlib
+    import os
+    from numba.core import caching
+    from acausal.simulate import _jit_bdf, _jit_kernels
+    for fn, deps in ((_jit_bdf.bdf_segment, {"_jit_kernels.py", "bdf.py", "segment.py", "crossings.py"}),
+                     (_jit_kernels.segment, {"segment.py", "crossings.py"}),
+                     (_jit_kernels.segment_toggling, {"segment.py", "crossings.py"})):
+        stamp = fn._cache._cache_file._source_stamp
+        own, extra = stamp
+        assert {name for name, _ in extra} == deps
+        folder = os.path.dirname(_jit_kernels.__file__)
+        for name, digest in extra:
+            with open(os.path.join(folder, name), "rb") as f:
+                assert digest == hashlib.sha256(f.read()).hexdigest()
+        written = caching.IndexDataCacheFile(str(tmp_path), fn.__name__, stamp)
+        written.save(("signature",), "machine code")
+        assert caching.IndexDataCacheFile(str(tmp_path), fn.__name__, stamp).load(("signature",)) == "machine code"
+        edited = (own, tuple((n, "0" * 64 if n == sorted(deps)[0] else h) for n, h in extra))
+        assert caching.IndexDataCacheFile(str(tmp_path), fn.__name__, edited).load(("signature",)) is None
