@@ -7,8 +7,6 @@ determines which unknown, and in which order the blocks are solved. Nothing here
 
 from __future__ import annotations
 
-import networkx as nx
-
 from ..errors import StructurallySingularError, UnbalancedModelError
 from .ir import Block, Incidence, StructuralAnalysis
 from .index_reduction import dummy_derivatives, pantelides
@@ -125,17 +123,82 @@ def check_balance(inc: Incidence, model_name: str, free_ends=()):
 
 # -- BLT and tearing -------------------------------------------------------------------------------------
 def blt(adj, matching_eq_var: dict, unknown: set):
-    """Strongly connected components of the equation dependency graph, in solving order."""
+    """Strongly connected components of the equation dependency graph, in solving order.
+
+    Equation e depends on equation f when e contains the unknown that f is matched to. The components come
+    from Tarjan's algorithm (R. Tarjan, SIAM J. Comput. 1 (1972) 146-160, doi:10.1137/0201010), run
+    iteratively: the depth-first search starts from the equations in matching order and follows each
+    equation's dependants in the order they were found; a component is complete when its root's search
+    ends. The components are then ordered by Kahn's algorithm, one generation (the components whose
+    predecessors are all placed) at a time, each generation in the order the components were completed;
+    each component's equations are sorted. This is the order networkx's `condensation` and
+    `topological_sort` give for the same graph (the implementation before this one, checked against it in
+    tests/core/test_compile_fast_paths.py), in a fraction of their time: no graph objects are built."""
     var_eq = {v: e for e, v in matching_eq_var.items()}
-    g = nx.DiGraph()
-    g.add_nodes_from(matching_eq_var)
-    for e in matching_eq_var:
+    succ = {e: {} for e in matching_eq_var}         # dicts as ordered sets: an edge is kept once, first seen
+    for e, m in matching_eq_var.items():
         for v in adj[e]:
-            if v in unknown and v != matching_eq_var[e]:
-                g.add_edge(var_eq[v], e)
-    cond = nx.condensation(g)
-    order = list(nx.topological_sort(cond))
-    return [sorted(cond.nodes[c]["members"]) for c in order]
+            if v in unknown and v != m:
+                succ[var_eq[v]][e] = None
+    comp_of: dict = {}                               # equation -> component number (completion order)
+    members: list = []
+    order: dict = {}                                 # equation -> depth-first visit number
+    low: dict = {}
+    stack: list = []                                 # Tarjan's stack of visited, unassigned equations
+    for root in succ:
+        if root in order:
+            continue
+        order[root] = low[root] = len(order)
+        stack.append(root)
+        work = [(root, iter(succ[root]))]
+        while work:
+            e, it = work[-1]
+            for f in it:
+                if f not in order:
+                    order[f] = low[f] = len(order)
+                    stack.append(f)
+                    work.append((f, iter(succ[f])))
+                    break
+                if f not in comp_of and order[f] < low[e]:
+                    low[e] = order[f]
+            else:
+                work.pop()
+                if work:
+                    p = work[-1][0]
+                    if low[e] < low[p]:
+                        low[p] = low[e]
+                if low[e] == order[e]:
+                    c = len(members)
+                    group = []
+                    while True:
+                        f = stack.pop()
+                        comp_of[f] = c
+                        group.append(f)
+                        if f == e:
+                            break
+                    members.append(group)
+    n = len(members)
+    csucc = [{} for _ in range(n)]
+    indeg = [0] * n
+    for e, out in succ.items():
+        ce = comp_of[e]
+        for f in out:
+            cf = comp_of[f]
+            if cf != ce and cf not in csucc[ce]:
+                csucc[ce][cf] = None
+                indeg[cf] += 1
+    generation = [c for c in range(n) if indeg[c] == 0]
+    ordered = []
+    while generation:
+        ordered.extend(generation)
+        nxt = []
+        for c in generation:
+            for d in csucc[c]:
+                indeg[d] -= 1
+                if indeg[d] == 0:
+                    nxt.append(d)
+        generation = nxt
+    return [sorted(members[c]) for c in ordered]
 
 
 def tear(block_eqs, block_vars, eq_rows, matching_eq_var):
