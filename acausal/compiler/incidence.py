@@ -17,7 +17,11 @@ import symengine as se
 from .ir import FlatSystem, Incidence
 from .symbolic import atoms, tidy
 
-
+_ZERO = se.Integer(0)
+#: the derivatives 1, -1 and 0 (symengine's singleton classes), most of a model's: their generic value; no
+#: symbol, Derivative or Piecewise to look for in them
+_UNIT_VALUES = {type(se.Integer(1)): 1.0, type(se.Integer(-1)): -1.0, type(_ZERO): 0.0}
+_NO_UNKNOWNS = frozenset()
 
 
 def build_incidence(flat: FlatSystem) -> Incidence:
@@ -44,6 +48,11 @@ def build_incidence(flat: FlatSystem) -> Incidence:
         syms = [s for s in r.free_symbols if s in unknown_syms]
         for s in syms:
             d = r.diff(s)
+            unit = _UNIT_VALUES.get(type(d))
+            if unit is not None:               # what the general case below gives for 1, -1 and 0
+                grow[unknown_syms[s]] = unit
+                row[unknown_syms[s]] = None if unit == 0.0 else _NO_UNKNOWNS
+                continue
             special = atoms(d, se.Derivative, se.Piecewise, ordered=False)
             if special:
                 zero = {dv: se.Integer(0) for dv in special
@@ -55,7 +64,7 @@ def build_incidence(flat: FlatSystem) -> Incidence:
                 grow[unknown_syms[s]] = g
             dfree = d.free_symbols
             # without a Derivative or a Piecewise (one scan above), the checks below reduce to d == 0
-            if s in dfree or (_has_nonpolynomial(d, s) or _may_vanish(d) if special else d == 0):
+            if s in dfree or (_has_nonpolynomial(d, s) or _may_vanish(d) if special else d == _ZERO):
                 row[unknown_syms[s]] = None
             else:
                 c = frozenset(unknown_syms[x] for x in dfree if x in unknown_syms)
