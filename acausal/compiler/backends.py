@@ -175,10 +175,12 @@ class NumpyPrinter:
                 self._n_hoisted += 1
                 self.pre.append(f"{name} = {code}")
                 return name
-            if t is _ADD:              # the same text as `_print`, one call less per node
-                return "(" + " + ".join([self(a) for a in e.args]) + ")"
+            if t is _ADD:              # the same text as `_print`, one call less per node (and per symbol)
+                names = self.names
+                return "(" + " + ".join([names[a.name] if type(a) is _SYMBOL else self(a) for a in e.args]) + ")"
             if t is _MUL:
-                return "(" + "*".join([self(a) for a in e.args]) + ")"
+                names = self.names
+                return "(" + "*".join([names[a.name] if type(a) is _SYMBOL else self(a) for a in e.args]) + ")"
             return self._print(e)
         finally:
             self._depth -= 1

@@ -35,7 +35,8 @@ def _observed_source(red: ReducedSystem, slots, external, keep, constant, tspecs
         """Source lines; the temporaries a statement's expression needed go in just before it."""
 
         def append(self, line):
-            self.extend(_pr.take_pre())
+            if _pr.pre:
+                self.extend(_pr.take_pre())
             super().append(line)
 
     lines = _Lines(["def observed(W, numeric_blocks=None):", "    out = {}"])
