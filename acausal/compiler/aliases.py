@@ -11,9 +11,9 @@ from __future__ import annotations
 
 from dataclasses import replace
 
-import networkx as nx
 import symengine as se
 
+from .graphs import Graph
 from .ir import FlatEquation, FlatSystem
 
 _KIND_RANK = {"variable": 0, "output": 1, "input": 2, "potential": 3, "flow": 3}
@@ -59,7 +59,7 @@ def _classify(r, unknown):
 def _alias_graph(flat: FlatSystem, unknown: set, der_of: dict):
     """The graph of `a = +-b` equations (edges with sign and equation index) and the `a = known` equations
     (var -> [(value, equation index)])."""
-    g = nx.Graph()
+    g = Graph()
     consts: dict = {}
     for i, eq in enumerate(flat.equations):
         c = _classify(eq.residual, unknown)
@@ -69,7 +69,7 @@ def _alias_graph(flat: FlatSystem, unknown: set, der_of: dict):
             _, a, b, s = c
             if a in der_of or b in der_of:
                 continue              # derivative aliases follow from their variables
-            g.add_edge(a, b, sign=s, eq=i)
+            g.add_edge(a, b, (s, i))            # (sign, equation); a repeated pair keeps the last
         else:
             _, a, value = c
             if a not in der_of:
@@ -88,14 +88,14 @@ def _classes(flat: FlatSystem, g, differentiated: set):
                 _KIND_RANK.get(info.kind, 4) if info else 4, v.count("."), len(v), v)
 
     root_of, sign_of, used = {}, {}, set()
-    for nodes in nx.connected_components(g):
+    for nodes in g.components():
         root = min(nodes, key=rank)
         sign_of[root], root_of[root] = 1, root
-        for a, b in nx.bfs_edges(g, root):
-            e = g.edges[a, b]
-            sign_of[b] = sign_of[a] * e["sign"]
+        for a, b in g.bfs_edges(root):
+            sign, eq = g.adj[a][b]
+            sign_of[b] = sign_of[a] * sign
             root_of[b] = root
-            used.add(e["eq"])
+            used.add(eq)
     return root_of, sign_of, used
 
 

@@ -2,7 +2,7 @@
 
 Each component class (with its options) is turned into equations once, with local names (a template, see
 `templates`); every instance is then a renaming of its template. Connections are grouped into connection sets
-(networkx connected components): potentials become equal along a spanning tree of the set, flows sum to zero,
+(connected components of the port graph): potentials become equal along a spanning tree of the set, flows sum to zero,
 and an unconnected port is a free end whose flows are zero. Every equation keeps its origin. Components with
 modes also give a `HybridSpec` (`hybrid.build_spec`).
 
@@ -14,7 +14,6 @@ external).
 
 from __future__ import annotations
 
-import networkx as nx
 import symengine as se
 from symengine.lib.symengine_wrapper import DictBasic
 import sympy
@@ -23,6 +22,7 @@ from ..errors import ConnectError, ModelError, ParameterError
 from ..lang.components import Composite, Model, PortRef, SignalRef
 from ..lang.symbolic import t as t_sym
 from ..lang.variables import Discrete, Input, Output, Parameter, Variable
+from .graphs import Graph
 from .hybrid import build_spec
 from .ir import DiscreteInfo, FlatEquation, FlatSystem, InputInfo, ParamInfo, TimeEventSpec, VarInfo
 from .templates import full_name, template_of
@@ -69,14 +69,15 @@ class _Flattener:
         self.param_problems: list = []
         self.input_bindings: dict = {}     # full input name -> expression
         self.comp_inputs: dict = {}        # full input name -> (unit, component)
-        self.port_graph = nx.Graph()
+        self.port_graph = Graph()
         self.port_info: dict = {}          # node -> (full port path, side, connector class)
-        self.sig_graph = nx.Graph()
+        self.sig_graph = Graph()
         self.sig_info: dict = {}           # node -> (full signal path, role: driver|driven)
         self.edge_origin: dict = {}
         self.composite_connections: list = []
         self.free_ends: list = []
         self.sets: list = []
+        self._connector_fields: dict = {}  # connector class -> (potentials, flows), once per flattening
 
     # -- step 1: the component tree ------------------------------------------------------------------
     def components_step(self):
@@ -204,13 +205,22 @@ class _Flattener:
             self.edge_origin[frozenset((a, b))] = origin
 
     # -- step 3: physical connection sets ------------------------------------------------------------
+    def _fields_of(self, cls):
+        """(potentials, flows) of a connector class (each class's fields walk its MRO: once per flattening)."""
+        pf = self._connector_fields.get(cls)
+        if pf is None:
+            pf = self._connector_fields[cls] = (cls.potentials(), cls.flows())
+        return pf
+
     def port_sets_step(self):
-        for nodes in nx.connected_components(self.port_graph):
+        g = self.port_graph
+        for nodes in g.components():
             nodes = sorted(nodes)
             cls = self.port_info[nodes[0]][2]
+            potentials, flows = self._fields_of(cls)
             if len(nodes) == 1:
                 pth, side, _ = self.port_info[nodes[0]]
-                for f in cls.flows():
+                for f in flows:
                     self.equations.append(FlatEquation(se.Symbol(f"{pth}.{f}"), f"free end {pth} ({f} = 0)",
                                                        "free_end"))
                 if side == "in":
@@ -218,15 +228,14 @@ class _Flattener:
                 continue
             self.sets.append(tuple(f"{n[0]}" + ("" if n[1] == "in" else " (inside)") for n in nodes))
             # `nodes` is a whole connected component: searching the graph itself visits the same edges in the
-            # same order as its subgraph view would, without the view's filtering on every step
-            g = self.port_graph
-            for a, b in nx.bfs_edges(g, nodes[0]):
+            # same order as its subgraph would
+            for a, b in g.bfs_edges(nodes[0]):
                 org = self.edge_origin.get(frozenset((a, b)), "connect")
-                for f in cls.potentials():
+                for f in potentials:
                     self.equations.append(FlatEquation(se.Symbol(f"{a[0]}.{f}") - se.Symbol(f"{b[0]}.{f}"), org,
                                                        "connect"))
-            origins = sorted({self.edge_origin.get(frozenset(e), "connect") for e in g.edges(nodes)})
-            for f in cls.flows():
+            origins = sorted({self.edge_origin.get(e, "connect") for e in g.incident_edges(nodes)})
+            for f in flows:
                 terms = [se.Symbol(f"{n[0]}.{f}") * (1 if n[1] == "in" else -1) for n in nodes]
                 self.equations.append(FlatEquation(se.Add(*terms), "; ".join(origins) + f" (sum of {f})",
                                                    "connect"))
@@ -234,14 +243,14 @@ class _Flattener:
     # -- step 4: signal connection sets and the inputs ------------------------------------------------
     def signal_sets_step(self) -> dict:
         problems, inputs, connected = [], {}, set()
-        for nodes in nx.connected_components(self.sig_graph):
+        for nodes in self.sig_graph.components():
             nodes = sorted(nodes)
             if len(nodes) == 1:
                 continue
             drivers = [n for n in nodes if self.sig_info[n][1] == "driver"]
             driven = [n for n in nodes if self.sig_info[n][1] == "driven"]
-            origins = sorted({self.edge_origin.get(frozenset(e), "connect")
-                              for e in self.sig_graph.edges(nodes)})     # a whole component: its edges
+            origins = sorted({self.edge_origin.get(e, "connect")
+                              for e in self.sig_graph.incident_edges(nodes)})     # a whole component: its edges
             connected.update(n[0] for n in driven)
             if len(drivers) != 1:
                 what = "no output drives" if not drivers else f"{len(drivers)} outputs drive"
