@@ -19,16 +19,31 @@ from .ir import FlatEquation, FlatSystem
 _KIND_RANK = {"variable": 0, "output": 1, "input": 2, "potential": 3, "flow": 3}
 
 
+_SYMBOL = type(se.Symbol("x"))
+_MINUS_ONE = type(se.Integer(-1))
+
+
 def _signed_unknown(term, unknown):
     """(name, sign) if term is +-x for an unknown x, else None."""
-    if isinstance(term, se.Symbol):
-        return (term.name, 1) if term.name in unknown else None
-    if isinstance(term, se.Mul) and len(term.args) == 2:
-        a, b = term.args
+    if type(term) is _SYMBOL or isinstance(term, se.Symbol):
+        name = term.name
+        return (name, 1) if name in unknown else None
+    if isinstance(term, se.Mul):
+        args = term.args                      # (a new tuple of new objects on every access: read once)
+        if len(args) != 2:
+            return None
+        a, b = args
         if isinstance(b, se.Number):
             a, b = b, a
-        if isinstance(a, se.Number) and isinstance(b, se.Symbol) and b.name in unknown and abs(float(a)) == 1.0:
-            return (b.name, 1 if float(a) > 0 else -1)
+        if isinstance(a, se.Number) and isinstance(b, se.Symbol):
+            name = b.name
+            if name not in unknown:
+                return None
+            if type(a) is _MINUS_ONE:         # the usual coefficient: -1 (a product never has 1)
+                return (name, -1)
+            fa = float(a)
+            if abs(fa) == 1.0:
+                return (name, 1 if fa > 0 else -1)
     return None
 
 

@@ -26,6 +26,8 @@ from .relations import _REL, TMID, Relations, segment_time, segment_time_of
 from .stages import LinearStage, NewtonStage
 from .symbolic import atoms, resolve_dependent, safe_diff
 
+_ZERO = se.Integer(0)
+
 
 def _knowns(red: ReducedSystem, keep: set) -> dict:
     """Dependent parameters and bound inputs (unless kept as inputs) as expressions of free parameters and
@@ -166,7 +168,7 @@ def _rhs_jacobian(red, specs, stages, dx, z_names, W_syms):
                     rows += [k] * len(deps)
                     cols += deps
                 return np.array(rows, dtype=int), np.array(cols, dtype=int), None
-            if d != 0:
+            if d != _ZERO:                   # (comparing with the int 0 converts it on every call)
                 rows.append(i)
                 cols.append(j)
                 vals.append(d)

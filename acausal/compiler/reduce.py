@@ -79,7 +79,7 @@ def _solve_linear(r, v, origin):
     conditions (its value would refer to itself: it is solved at run time, with the relation as a discrete
     value)."""
     a = tidy(r.diff(v))
-    if v in a.free_symbols or _relation_atoms(r, {v}):
+    if (not isinstance(a, se.Number) and v in a.free_symbols) or _relation_atoms(r, {v}):
         return None
     r0 = r.xreplace({v: _ZERO})
     if a == _ZERO:                        # (comparing with the int 0 converts it on every call)

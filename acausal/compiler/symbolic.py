@@ -68,6 +68,8 @@ def _ordered_atoms(expr, types) -> set:
 def tidy(e):
     """Collapse Piecewise expressions whose branches are all equal (symengine's diff leaves them), to a
     fixed point (nested ones too)."""
+    if isinstance(e, se.Number):          # nothing to collapse (the common derivatives 1, -1, ...): no scan
+        return e
     for _ in range(10):
         new = _tidy_once(e)
         if new is e or new == e:          # `_tidy_once` returns e itself when it has nothing to collapse
@@ -120,6 +122,8 @@ def safe_diff(expr, sym, *, through_sign: bool = False):
     Non-smooth functions are rewritten by `nonsmooth_rewrite` first when needed; `through_sign` also
     differentiates sign() (to 0 almost everywhere)."""
     d = expr.diff(sym)
+    if isinstance(d, se.Number):          # no Derivative or Piecewise in a number: no scan
+        return d
     special = atoms(d, se.Derivative, se.Piecewise, ordered=False)
     if not special:
         return d                          # the common case: nothing to zero, rewrite or tidy (one scan)
