@@ -144,6 +144,12 @@ _SYMBOL, _ADD, _MUL, _INTEGER, _REAL = (type(se.Symbol("x")), type(se.Symbol("x"
                                         type(se.RealDouble(0.5)))
 
 
+#: the exact types of symengine's integers (1, -1 and 0 have their own) and rationals: equal values, equal
+#: texts (not doubles: 0.0 and -0.0 are equal, their texts are not)
+_NUMBER_TYPES = frozenset(type(x) for x in (se.Integer(2), se.Integer(1), se.Integer(-1), se.Integer(0),
+                                            se.Rational(1, 3)))
+
+
 class NumpyPrinter:
     """Prints symengine expressions as numpy source over identifiers given by `names`.
 
@@ -158,11 +164,18 @@ class NumpyPrinter:
         self.pre: list = []
         self._depth = 0
         self._n_hoisted = 0
+        self._numbers: dict = {}       # (type, number) -> its text: the same few numbers recur everywhere
 
     def __call__(self, e) -> str:
         t = type(e)
         if t is _SYMBOL:               # the most common node, never hoisted: printed without the depth count
             return self.names[e.name]
+        if t in _NUMBER_TYPES:         # never hoisted either (no arguments); its text computed once
+            key = (t, e)
+            text = self._numbers.get(key)
+            if text is None:
+                text = self._numbers[key] = self._print(e)
+            return text
         self._depth += 1
         try:
             if self._depth > self.HOIST_DEPTH and e.args and not isinstance(e, se.Symbol):

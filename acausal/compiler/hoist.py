@@ -94,9 +94,15 @@ def hoist(expr_lists, params: set, start: int = 0):
                 continue
             if node in info:
                 continue
-            a_info = [info[a] for a in args]
-            po = all(i[0] for i in a_info)
-            info[node] = (po, _heavy(node) or any(i[1] for i in a_info), min(1 + sum(i[2] for i in a_info), 10 ** 6))
+            po, heavy, ops = True, False, 1
+            for a in args:                       # the arguments' info, in one pass
+                i = info[a]
+                if not i[0]:
+                    po = False
+                if i[1]:
+                    heavy = True
+                ops += i[2]
+            info[node] = (po, heavy or _heavy(node), min(ops, 10 ** 6))
             if rewriting:
                 done[node] = node if po else rewrite(node, args)
 
