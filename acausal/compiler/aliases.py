@@ -142,11 +142,12 @@ def eliminate_aliases(flat: FlatSystem) -> FlatSystem:
     const_root = _constant_roots(consts, root_of, sign_of, differentiated, used)
 
     subst, observed, removed = {}, [], set()
+    sign_expr = {1: se.Integer(1), -1: se.Integer(-1)}      # what `* s` converts the int s to, made once
     for v, r in root_of.items():
         if v == r and r not in const_root:
             continue
         s = sign_of[v]
-        expr = const_root[r] * s if r in const_root else se.Symbol(r) * s
+        expr = const_root[r] * sign_expr[s] if r in const_root else se.Symbol(r) * sign_expr[s]
         subst[se.Symbol(v)] = expr
         removed.add(v)
         observed.append((v, expr))
@@ -154,7 +155,7 @@ def eliminate_aliases(flat: FlatSystem) -> FlatSystem:
             dv = flat.derivatives[v]
             if r in const_root:
                 raise AssertionError("differentiated variable eliminated by a constant")
-            dexpr = se.Symbol(flat.derivatives[r]) * s
+            dexpr = se.Symbol(flat.derivatives[r]) * sign_expr[s]
             subst[se.Symbol(dv)] = dexpr
             observed.append((dv, dexpr))
     for v in consts:

@@ -66,13 +66,25 @@ def llvm_opt_level(n_outputs: int, n_ops: int) -> int:
     return 0
 
 
+def _op_count(exprs, enough: int) -> int:
+    """The operation count of `exprs` (symengine's `count_ops`), summed until it reaches `enough`."""
+    n = 0
+    for e in exprs:
+        n += se.count_ops(e)
+        if n >= enough:
+            break
+    return n
+
+
 def _lambdify(args, exprs, *, cse=True, opt=None):
     exprs = list(exprs) or [se.Integer(0)]
     if BACKEND == "numpy":
         return NumpyFunction(args, exprs)
-    n_ops = sum(se.count_ops(e) for e in exprs) if len(exprs) < 20000 else 10 ** 6
     if BACKEND == "llvm":
         if opt is None:
+            # `llvm_opt_level` only compares the count with 8000 (more than 300 outputs) or 400 000: the
+            # count up to that bound gives the same level
+            n_ops = _op_count(exprs, 8000 if len(exprs) > 300 else 400_000) if len(exprs) < 20000 else 10 ** 6
             opt = llvm_opt_level(len(exprs), n_ops)
         try:
             return se.Lambdify(list(args), exprs, backend="llvm", cse=cse, opt_level=opt)

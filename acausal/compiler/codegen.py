@@ -76,10 +76,12 @@ def _substitute(red: ReducedSystem, base: dict, constant: set, tspecs: list, con
     pending = set(base) if conditions else set()     # known values (bound inputs) not yet made final
 
     def sub(e):
-        for s_ in e.free_symbols & pending:
-            val[s_] = segment_time(val[s_], constant, tspecs)
-            pending.discard(s_)
-        m = {s: val[s] for s in e.free_symbols if s in val}
+        free = e.free_symbols                       # (a new set on every call: asked for once)
+        if pending:
+            for s_ in free & pending:
+                val[s_] = segment_time(val[s_], constant, tspecs)
+                pending.discard(s_)
+        m = {s: val[s] for s in free if s in val}
         if not conditions:
             return e.xreplace(m) if m else e
         # The substituted values are final (their own conditions on time already rewritten), so only the
@@ -133,10 +135,12 @@ def _dependencies(e, state_index, zdeps) -> set:
     return deps
 
 
-def _rhs_jacobian(red, specs, stages, dx, z_names, W_syms):
+def _rhs_jacobian(red, specs, stages, dx, z_names, W_syms, dx_free=None):
     """(rows, cols, function) of d x'/d x: through the stages by the implicit function theorem, or compiled
     directly; the function is None when some derivative has no closed form (grouped differences on the
-    pattern are used then)."""
+    pattern are used then). `dx_free`: the free symbols of each derivative, if the caller has them."""
+    if dx_free is None:
+        dx_free = [e.free_symbols for e in dx]
     state_index = {se.Symbol(s_): j for j, s_ in enumerate(red.states)}
     if stages:
         zdeps = {}
@@ -155,7 +159,7 @@ def _rhs_jacobian(red, specs, stages, dx, z_names, W_syms):
         return rows, cols, _stage_jacobian(specs, dx, red.states, z_names, W_syms, rows, cols)
     rows, cols, vals = [], [], []
     for i, e in enumerate(dx):
-        for s in e.free_symbols:
+        for s in dx_free[i]:
             j = state_index.get(s)
             if j is None:
                 continue
@@ -164,7 +168,7 @@ def _rhs_jacobian(red, specs, stages, dx, z_names, W_syms):
                 # some derivative has no closed form (sign, floor, ...): keep the structure for differences
                 rows, cols = [], []
                 for k, ek in enumerate(dx):
-                    deps = sorted({state_index[s_] for s_ in ek.free_symbols if s_ in state_index})
+                    deps = sorted({state_index[s_] for s_ in dx_free[k] if s_ in state_index})
                     rows += [k] * len(deps)
                     cols += deps
                 return np.array(rows, dtype=int), np.array(cols, dtype=int), None
@@ -208,11 +212,13 @@ def generate(red: ReducedSystem, *, keep_inputs=()) -> NumericModel:
 
     stages = _make_stages(specs, slots, W_syms)
     allowed = set(W_syms)
-    leftover = {s.name for e in dx + guards + rel_guards for s in e.free_symbols if s not in allowed}
+    dx_free = [e.free_symbols for e in dx]          # for this check and the Jacobian's pattern
+    leftover = {s.name for free in dx_free + [e.free_symbols for e in guards + rel_guards] for s in free
+                if s not in allowed}
     if leftover:
         raise AssertionError(f"rhs still depends on unknowns: {sorted(leftover)[:10]}")
     final = _lambdify(W_syms, dx + guards + rel_guards)
-    jac_rows, jac_cols, jac_fun = _rhs_jacobian(red, specs, stages, dx, z_names, W_syms)
+    jac_rows, jac_cols, jac_fun = _rhs_jacobian(red, specs, stages, dx, z_names, W_syms, dx_free)
 
     obs_source, obs_names = _observed_source(red, slots, external, keep, constant, tspecs, rel.map, conditions)
     tev = list({(str(a), str(b)): (a, b) for a, b in tspecs}.values())      # first of each, in order

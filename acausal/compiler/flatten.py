@@ -78,6 +78,7 @@ class _Flattener:
         self.free_ends: list = []
         self.sets: list = []
         self._connector_fields: dict = {}  # connector class -> (potentials, flows), once per flattening
+        self._template_symbols: dict = {}  # id(template) -> (template, its local symbols), see _local_symbols
 
     # -- step 1: the component tree ------------------------------------------------------------------
     def components_step(self):
@@ -143,21 +144,37 @@ class _Flattener:
             raise ModelError(f"Composite {type(comp).__name__} declares Variable {k}",
                              hint="a composite gets its behaviour from its parts; move it into a part")
 
+    def _local_symbols(self, tpl):
+        """The local symbols of a template, in renaming order: (variables, derivatives, parameters and
+        discretes), each a list of (local name, symbol); made once per template and flattening (every
+        instance renames the same ones)."""
+        got = self._template_symbols.get(id(tpl))
+        if got is None:
+            got = self._template_symbols[id(tpl)] = (
+                tpl,
+                [(local, se.Symbol(local)) for local in tpl.variables],
+                [(local, se.Symbol(f"der({local})")) for local in tpl.derivatives],
+                [(local, se.Symbol(local)) for local in tpl.parameters + tpl.discrete])
+        return got[1:]
+
     def _leaf(self, comp, path):
         tpl = template_of(comp)
         ren = {}
-        for local, (kind, unit, doc, start, pref, nom, role) in tpl.variables.items():
+        variables, derivatives, others = self._local_symbols(tpl)
+        tvars = tpl.variables
+        for local, sym in variables:
+            kind, unit, doc, start, pref, nom, role = tvars[local]
             full = f"{path}.{local}"
-            ren[se.Symbol(local)] = se.Symbol(full)
+            ren[sym] = se.Symbol(full)
             if kind == "input":
                 continue           # classified by signal_sets (connected, bound or external)
             self.variables[full] = VarInfo(full, kind, unit, doc, path, start, pref, nom, role)
-        for local in tpl.derivatives:
+        for local, sym in derivatives:
             full = full_name(local, path)
             self.derivatives[full] = f"der({full})"
-            ren[se.Symbol(f"der({local})")] = se.Symbol(f"der({full})")
-        for local in tpl.parameters + tpl.discrete:
-            ren[se.Symbol(local)] = se.Symbol(f"{path}.{local}")
+            ren[sym] = se.Symbol(f"der({full})")
+        for local, sym in others:
+            ren[sym] = se.Symbol(f"{path}.{local}")
         cls_name = type(comp).__name__
         # symengine converts a Python dict into its own map on every xreplace call: once per component
         ren_map = DictBasic(ren)
