@@ -9,6 +9,12 @@ subexpression once: checked against symengine's own call (the same set, iterated
 relations and time events are numbered in that order) on expressions that share subexpressions and on every
 expression of four bundled models, and, where symengine's call would walk 2**40 paths, against the answer
 known by construction.
+The BLT (`structure.blt`) and the graphs of flatten and alias elimination (`compiler.graphs`) no longer use
+networkx: their blocks, components and breadth-first edges are checked against networkx's on random graphs,
+and the alias classes of bundled models against classes computed with networkx. Derivatives 1 and -1 in the
+incidence, the printer's numbers and the LLVM level from a bounded operation count: against answers by hand
+or the full count. The cache across processes: a second process loads the chain the first stored (the same
+source, states and simulation, bit for bit), and an edited component file is a new key.
 """
 
 from __future__ import annotations
@@ -138,3 +144,230 @@ def test_atoms_is_symengines_set_in_its_order_on_model_expressions(name):
     for e in exprs:
         for kinds in _KINDS:
             assert list(atoms(e, *kinds)) == list(e.atoms(*kinds))
+
+
+# -- BLT and graphs: the orders networkx gave ------------------------------------------------------------------
+# `structure.blt` and `compiler.graphs` replaced networkx's condensation, topological_sort, connected_components
+# and bfs_edges; the blocks, connection equations and alias classes are numbered in the order those visit the
+# graph, so the replacements are checked against networkx itself (an independent implementation).
+
+def _blt_networkx(adj, matching_eq_var, unknown):
+    """The BLT as it was computed with networkx (the implementation `structure.blt` replaced)."""
+    import networkx as nx
+    var_eq = {v: e for e, v in matching_eq_var.items()}
+    g = nx.DiGraph()
+    g.add_nodes_from(matching_eq_var)
+    for e in matching_eq_var:
+        for v in adj[e]:
+            if v in unknown and v != matching_eq_var[e]:
+                g.add_edge(var_eq[v], e)
+    cond = nx.condensation(g)
+    return [sorted(cond.nodes[c]["members"]) for c in nx.topological_sort(cond)]
+
+
+def test_blt_is_networkx_condensation_in_topological_order():
+    """1500 random matchings and dependency graphs: from no edges to dense ones (one large block), with
+    unknowns outside the matched set (states) and repeated unknowns in an equation."""
+    import random
+
+    from acausal.compiler.structure import blt
+    rng = random.Random(17)
+    n_blocks = 0
+    for _ in range(1500):
+        n = rng.randint(1, 40)
+        var_of = list(range(n))
+        rng.shuffle(var_of)
+        eqs = list(range(n))
+        rng.shuffle(eqs)                                   # matching dicts in any equation order
+        match = {e: var_of[e] for e in eqs}
+        p = rng.choice([0.0, 0.03, 0.08, 0.2, 0.5])
+        adj = [[v for v in range(n + 3) if rng.random() < p] + [var_of[e]] * rng.randint(1, 2) for e in range(n)]
+        for row in adj:
+            rng.shuffle(row)
+        unknown = set(range(n))                            # n .. n+2: states, not unknowns
+        got = blt(adj, match, unknown)
+        assert got == _blt_networkx(adj, match, unknown)
+        n_blocks += len(got)
+    assert n_blocks > 10000                                # many small blocks, not only one big one
+
+
+def test_graph_components_and_bfs_edges_are_networkx_ones():
+    """Random undirected graphs (isolated nodes, repeated edges, self-loops, nodes added in any order): the
+    components in the same order, the breadth-first edges from any node in the same order, an edge added
+    twice keeping its place and the later data (as networkx's attributes do)."""
+    import random
+
+    import networkx as nx
+
+    from acausal.compiler.graphs import Graph
+    rng = random.Random(5)
+    for _ in range(400):
+        n = rng.randint(1, 30)
+        nodes = [("p", k) for k in range(n)]
+        rng.shuffle(nodes)
+        g, h = Graph(), nx.Graph()
+        for v in nodes[: rng.randint(0, n)]:               # some nodes first, the others through their edges
+            g.add_node(v)
+            h.add_node(v)
+        for k in range(rng.randint(0, 2 * n)):
+            a, b = rng.choice(nodes), rng.choice(nodes)
+            g.add_edge(a, b, k)
+            h.add_edge(a, b, data=k)
+        for v in nodes:
+            g.add_node(v)
+            h.add_node(v)
+        assert list(g.components()) == list(nx.connected_components(h))
+        for v in rng.sample(nodes, min(3, n)):
+            assert g.bfs_edges(v) == list(nx.bfs_edges(h, v))
+        for a, b, data in h.edges(data="data"):
+            assert g.adj[a][b] == data and g.adj[b][a] == data
+        comp = next(iter(g.components()))
+        assert g.incident_edges(comp) == {frozenset(e) for e in h.edges(comp)}
+
+
+@pytest.mark.parametrize("name", ["msl.coupled_clutches", "dct_shift", "clutch_hydraulics"])
+def test_alias_classes_are_the_networkx_ones_on_models(name):
+    """Alias elimination's classes (representative, sign, equations used) on a bundled model's flat system,
+    against the same classes computed on a networkx graph (the implementation before `compiler.graphs`)."""
+    import importlib
+
+    import networkx as nx
+
+    from acausal.compiler import aliases
+    from acausal.compiler.flatten import flatten
+    flat = flatten(importlib.import_module("acausal.models." + name).model())
+    unknown = set(flat.variables) | set(flat.derivatives.values())
+    der_of = {d: v for v, d in flat.derivatives.items()}
+    g, _ = aliases._alias_graph(flat, unknown, der_of)
+    differentiated = set(flat.derivatives)
+    got = aliases._classes(flat, g, differentiated)
+    h = nx.Graph()
+    for i, eq in enumerate(flat.equations):
+        c = aliases._classify(eq.residual, unknown)
+        if c is not None and c[0] == "var" and c[1] not in der_of and c[2] not in der_of:
+            h.add_edge(c[1], c[2], sign=c[3], eq=i)
+
+    def rank(v):                                       # the representative choice of `aliases._classes`
+        info = flat.variables.get(v)
+        return (0 if v in differentiated else 1, 0 if (info and info.prefer_state) else 1,
+                aliases._KIND_RANK.get(info.kind, 4) if info else 4, v.count("."), len(v), v)
+    root_of, sign_of, used = {}, {}, set()
+    for nodes in nx.connected_components(h):
+        root = min(nodes, key=rank)
+        sign_of[root], root_of[root] = 1, root
+        for a, b in nx.bfs_edges(h, root):
+            sign_of[b] = sign_of[a] * h.edges[a, b]["sign"]
+            root_of[b] = root
+            used.add(h.edges[a, b]["eq"])
+    assert len(root_of) > 20
+    assert list(got[0].items()) == list(root_of.items()) and got[1] == sign_of and got[2] == used
+
+
+# -- incidence, printing, LLVM level: short cuts with the same answers ---------------------------------------
+
+def test_incidence_of_unit_derivatives_by_hand():
+    """Derivatives 1 and -1 (taken from their type, without the scans): generic value exactly +-1, solvable
+    with a coefficient free of unknowns; next to them a parameter coefficient and a nonlinear term."""
+    u, v, w = se.symbols("u v w")
+    k = se.Symbol("k")
+    inc = build_incidence(_flat([u - v, w - u + k * v, v * w + 1], ["u", "v", "w"]))
+    i = {n: j for j, n in enumerate(inc.var_names)}
+    assert inc.eqs[0] == {i["u"]: frozenset(), i["v"]: frozenset()}
+    assert inc.generic[0] == {i["u"]: 1.0, i["v"]: -1.0}
+    assert inc.eqs[1] == {i["w"]: frozenset(), i["u"]: frozenset(), i["v"]: frozenset()}
+    assert inc.generic[1][i["w"]] == 1.0 and inc.generic[1][i["u"]] == -1.0
+    assert 0.6 <= inc.generic[1][i["v"]] < 1.6            # k at the generic point
+    assert inc.eqs[2] == {i["v"]: frozenset({i["w"]}), i["w"]: frozenset({i["v"]})}
+
+
+def test_numpy_printer_number_texts():
+    """Numbers printed by the observed-variables printer: integers and rationals (their text is kept per
+    printer) and doubles, 0.0 and -0.0 kept apart (equal numbers, different texts); then the printed source
+    evaluated against the same arithmetic in floats."""
+    from acausal.compiler.backends import NumpyPrinter
+    names = {"x": "X", "y": "Y"}
+    pr = NumpyPrinter(names)
+    for _ in range(2):                                     # the second time from the printer's memory
+        assert pr(se.Integer(-1)) == "-1.0" and pr(se.Integer(0)) == "0.0" and pr(se.Integer(7)) == "7.0"
+        assert pr(se.Rational(1, 4)) == "0.25"
+        assert pr(se.RealDouble(-0.0)) == "-0.0" and pr(se.RealDouble(0.0)) == "0.0"
+        assert pr(se.RealDouble(0.0)) == "0.0" and pr(se.RealDouble(-0.0)) == "-0.0"
+    e = -x + se.Rational(2, 3) * y - 3 * x * y + 7
+    text = pr(e)
+    X, Y = 0.7, -1.3
+    assert eval(text, {"X": X, "Y": Y}) == pytest.approx(-X + 2 / 3 * Y - 3 * X * Y + 7, rel=1e-15)
+
+
+def test_llvm_level_from_the_bounded_operation_count():
+    """`_lambdify` sums operation counts only up to the bound `llvm_opt_level` compares with: the same level
+    as from the full count, for sizes around both bounds (300 outputs; 8000 and 400 000 operations)."""
+    from acausal.compiler.backends import _op_count, llvm_opt_level
+    z = se.Symbol("z")
+    big = se.Add(*[se.Symbol(f"s{j}") * z for j in range(1000)])        # about 2000 operations
+    for n_out, n_big in [(10, 0), (10, 5), (301, 0), (301, 3), (301, 4), (300, 5), (200, 210), (5, 250)]:
+        exprs = [z + 1] * n_out + [big] * n_big
+        full = sum(se.count_ops(e) for e in exprs)
+        bounded = _op_count(exprs, 8000 if len(exprs) > 300 else 400_000)
+        assert llvm_opt_level(len(exprs), bounded) == llvm_opt_level(len(exprs), full), (n_out, n_big)
+
+
+# -- the cache across processes ------------------------------------------------------------------------------
+
+_CHILD = r"""
+import hashlib, json, sys
+sys.path[:0] = [{root!r}, {extra!r}]
+import numpy as np
+import acausal as ac
+{build}
+cm = ac.compile_model(model, cache=True, cache_dir={cache!r})
+res = ac.simulate(cm, 0.02, n_points=11)
+h = lambda b: hashlib.sha1(b).hexdigest()
+num = cm.numeric
+print(json.dumps({{"from_cache": cm.from_cache, "obs": h(num.obs_source.encode()), "states": list(num.state_names),
+                  "x": h(np.ascontiguousarray(res.x).tobytes()), "t": h(np.ascontiguousarray(res.t).tobytes())}}))
+"""
+
+
+def _child(tmp_path, build, extra=""):
+    import json
+    import subprocess
+    import sys
+    from pathlib import Path
+    root = str(Path(__file__).resolve().parents[2])
+    code = _CHILD.format(root=root, extra=extra or root, build=build, cache=str(tmp_path / "cache"))
+    out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, check=True, cwd=root)
+    return json.loads(out.stdout.strip().splitlines()[-1])
+
+
+def test_second_process_loads_the_chain_the_first_stored(tmp_path):
+    """B1's chain (N = 100): a second process compiles it from the entry the first stored, with the same
+    observed-variables source, states and simulation, bit for bit."""
+    build = "from benchmarks.chain import build_chain\nmodel = build_chain(100)"
+    first = _child(tmp_path, build)
+    second = _child(tmp_path, build)
+    assert not first["from_cache"] and second["from_cache"]
+    assert {k: v for k, v in first.items() if k != "from_cache"} == \
+        {k: v for k, v in second.items() if k != "from_cache"}
+    assert len(first["states"]) == 200
+
+
+def test_edited_component_file_gives_a_new_cache_key(tmp_path):
+    """A component class from a module file: the same file is found in the cache by a second process; any
+    edit of the file (here a comment) is a new key, then found again."""
+    mod = tmp_path / "mods"
+    mod.mkdir()
+    src = ('"""A test component module."""\n# revision 1\nfrom acausal.library.rotational import Inertia\n\n\n'
+           'class EditedInertia(Inertia):\n    """An inertia from a file that the test edits."""\n')
+    (mod / "edited_component.py").write_text(src)
+    build = ("from edited_component import EditedInertia\n"
+             "from acausal.library.rotational import Fixed, SpringDamper\n"
+             "model = ac.Model('edited')\n"
+             "f = model.add(Fixed('f')); sd = model.add(SpringDamper('sd', c=100.0, d=1.0))\n"
+             "j = model.add(EditedInertia('j', J=0.5))\n"
+             "model.connect(f.flange, sd.flange_a); model.connect(sd.flange_b, j.flange_a)")
+    runs = [_child(tmp_path, build, str(mod)), _child(tmp_path, build, str(mod))]
+    (mod / "edited_component.py").write_text(src.replace("# revision 1", "# revision 2"))
+    runs += [_child(tmp_path, build, str(mod)), _child(tmp_path, build, str(mod))]
+    assert [r["from_cache"] for r in runs] == [False, True, False, True]
+    assert len({r["x"] for r in runs}) == 1                 # the same physics every time
+    assert len(list((tmp_path / "cache").glob("*.stages.pkl"))) == 2
