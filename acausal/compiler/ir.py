@@ -12,10 +12,97 @@ from __future__ import annotations
 
 from dataclasses import dataclass, field
 
+from operator import attrgetter
+
 import numpy as np
 import symengine as se
 import sympy
 from scipy import sparse
+
+
+# -- pickling: many small records as columns -----------------------------------------------------------
+# A compiled model's cache entry holds tens of thousands of equations, variable records, assignments and
+# blocks (a chain of 1000 elements: 18 000 FlatEquation, 16 000 VarInfo, 12 000 Assign, 12 000 Block).
+# Pickled one by one, each record costs a class reference, an empty argument tuple and a dict of its fields;
+# the systems that hold them (FlatSystem, StructuralAnalysis, ReducedSystem) pickle them instead as one
+# tuple per field ("columns") and rebuild the same records (same class, same field values in the same
+# order, as unpickling would) when loaded: a third of the time of writing the cache entry. A sequence or dict
+# of anything else (a subclass, mixed types, a record with extra attributes) is pickled as it is.
+_FIELDS: dict = {}
+
+
+def _field_names(cls) -> tuple:
+    names = _FIELDS.get(cls)
+    if names is None:
+        names = _FIELDS[cls] = tuple(cls.__dataclass_fields__)
+    return names
+
+
+def _pack(records, cls):
+    """`records` (a sequence) as ("columns", n, columns) if every one is exactly a `cls` with just its
+    fields, else ("plain", records)."""
+    names = _field_names(cls)
+    n = len(names)
+    if not all(type(r) is cls and len(r.__dict__) == n for r in records):
+        return ("plain", records)
+    rows = list(map(attrgetter(*names), records)) if n > 1 else [(getattr(r, names[0]),) for r in records]
+    return ("columns", len(rows), tuple(zip(*rows)) if rows else ())
+
+
+def _unpack(packed, cls) -> list:
+    if packed[0] == "plain":
+        return packed[1]
+    _, count, columns = packed
+    names = _field_names(cls)
+    new = object.__new__
+    out = []
+    for row in (zip(*columns) if count else ()):
+        r = new(cls)
+        r.__dict__.update(zip(names, row))
+        out.append(r)
+    return out
+
+
+def _pack_dict(d: dict, cls):
+    packed = _pack(tuple(d.values()), cls)
+    return ("plain", d) if packed[0] == "plain" else (tuple(d), packed)
+
+
+def _unpack_dict(packed, cls) -> dict:
+    if packed[0] == "plain":
+        return packed[1]
+    keys, records = packed
+    return dict(zip(keys, _unpack(records, cls)))
+
+
+def _rebuild(cls, state: dict, packed: dict):
+    """A system pickled by `_reduce`: its attributes (in their order), the packed ones unpacked ("seq": a
+    tuple of records, "dict": a dict of records)."""
+    for name, (kind, rcls, value) in packed.items():
+        state[name] = tuple(_unpack(value, rcls)) if kind == "seq" else _unpack_dict(value, rcls)
+    obj = object.__new__(cls)
+    obj.__dict__.update(state)
+    return obj
+
+
+def _reduce(obj, seqs: dict, dicts: dict):
+    """`__reduce__` of a system: the attributes named in `seqs` (tuples of records of the given class) and in
+    `dicts` (dicts of such records) as columns, the others as they are."""
+    state = dict(obj.__dict__)
+    packed = {}
+    for name, rcls in seqs.items():
+        value = state[name]
+        p = _pack(value, rcls) if type(value) is tuple else ("plain",)
+        if p[0] != "plain":
+            packed[name] = ("seq", rcls, p)
+            state[name] = None                  # (its place in the attribute order; filled in by _rebuild)
+    for name, rcls in dicts.items():
+        value = state[name]
+        p = _pack_dict(value, rcls) if type(value) is dict else ("plain",)
+        if p[0] != "plain":
+            packed[name] = ("dict", rcls, p)
+            state[name] = None
+    return (_rebuild, (type(obj), state, packed))
 
 
 # -- flatten ---------------------------------------------------------------------------------------------
@@ -137,6 +224,9 @@ class FlatSystem:
         return (f"FlatSystem '{self.name}': {len(self.equations)} equations, {len(self.variables)} variables "
                 f"({len(self.derivatives)} differentiated), {len(self.parameters)} parameters, "
                 f"{len(self.inputs)} inputs, {len(self.observed)} observed, {len(self.free_ends)} free ends")
+
+    def __reduce__(self):
+        return _reduce(self, {"equations": FlatEquation}, {"variables": VarInfo, "parameters": ParamInfo})
 
     def report(self) -> str:
         lines = [str(self)]
@@ -285,6 +375,9 @@ class StructuralAnalysis:
     def state_names(self) -> list:
         return [self.var_names[i] for i in self.states]
 
+    def __reduce__(self):
+        return _reduce(self, {"blocks": Block}, {})
+
     @property
     def index(self) -> int:
         """Differentiation index bound: 1 + the most times an equation was differentiated (1 for an ODE)."""
@@ -389,6 +482,9 @@ class ReducedSystem:
 
     def report(self) -> str:
         return str(self) + "\nStates: " + ", ".join(self.states)
+
+    def __reduce__(self):
+        return _reduce(self, {"rhs_items": Assign, "observed_items": Assign}, {"variables": VarInfo})
 
 
 # -- codegen -----------------------------------------------------------------------------------------

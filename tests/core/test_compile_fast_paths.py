@@ -14,7 +14,9 @@ networkx: their blocks, components and breadth-first edges are checked against n
 and the alias classes of bundled models against classes computed with networkx. Derivatives 1 and -1 in the
 incidence, the printer's numbers and the LLVM level from a bounded operation count: against answers by hand
 or the full count. The cache across processes: a second process loads the chain the first stored (the same
-source, states and simulation, bit for bit), and an edited component file is a new key.
+source, states and simulation, bit for bit), and an edited component file is a new key. The systems'
+records, pickled as columns for the cache entry: every stage of four models through a round trip, field by
+field, and the cases that are pickled as they are.
 """
 
 from __future__ import annotations
@@ -371,3 +373,74 @@ def test_edited_component_file_gives_a_new_cache_key(tmp_path):
     assert [r["from_cache"] for r in runs] == [False, True, False, True]
     assert len({r["x"] for r in runs}) == 1                 # the same physics every time
     assert len(list((tmp_path / "cache").glob("*.stages.pkl"))) == 2
+
+
+# -- the cache entry: systems pickle their records as columns --------------------------------------------------
+
+def _same_records(a, b, path=""):
+    """a and b equal field by field, of the same classes with their attributes in the same order (objects
+    without a value equality, component instances and parameter declarations, by class only)."""
+    import dataclasses
+    assert type(a) is type(b), path
+    if dataclasses.is_dataclass(a):
+        assert list(a.__dict__) == list(b.__dict__), path
+        for k in a.__dict__:
+            _same_records(a.__dict__[k], b.__dict__[k], f"{path}.{k}")
+    elif isinstance(a, (tuple, list)):
+        assert len(a) == len(b), path
+        for i, (u, w) in enumerate(zip(a, b)):
+            _same_records(u, w, f"{path}[{i}]")
+    elif isinstance(a, dict):
+        assert list(a) == list(b), path
+        for k in a:
+            _same_records(a[k], b[k], f"{path}[{k!r}]")
+    elif isinstance(a, (se.Basic, str, int, float, bool, type(None), frozenset)):
+        assert a == b or a != a, (path, a, b)
+
+
+@pytest.mark.parametrize("name", ["chain", "dct_shift", "clutch_hydraulics", "synchroniser_engagement"])
+def test_systems_pickle_their_records_as_columns_and_load_the_same(name):
+    """Every stage of a compiled model through a pickle round trip: the same systems, records and values; the
+    records (equations, variable and parameter records, assignments, blocks) went as columns."""
+    import importlib
+    import pickle
+
+    import acausal as ac
+    from acausal.compiler import ir
+    if name == "chain":
+        from benchmarks.chain import build_chain
+        model = build_chain(30)
+    else:
+        model = importlib.import_module("acausal.models." + name).model()
+    cm = ac.compile_model(model, cache=False)
+    stages = {"flat": cm.flat, "flat_aliased": cm.flat_aliased, "structure": cm.structure,
+              "reduced": cm.reduced, "runtime": cm.runtime}
+    back = pickle.loads(pickle.dumps(stages, protocol=pickle.HIGHEST_PROTOCOL))
+    for k, v in stages.items():
+        _same_records(v, back[k], k)
+    _, (cls, state, packed) = cm.flat.__reduce__()
+    assert cls is ir.FlatSystem and {"equations", "variables", "parameters"} <= set(packed)
+    assert state["equations"] is None and packed["equations"][2][0] == "columns"
+
+
+class _SubEquation(FlatEquation):
+    """A subclass of a record: not pickled as columns (they rebuild the exact class)."""
+
+
+def test_record_columns_fall_back_to_plain_pickling():
+    """A tuple of mixed record types, a record subclass or a record with an extra attribute is pickled as it
+    is (and loads as it was); an empty tuple goes as (empty) columns."""
+    import pickle
+    from dataclasses import replace
+
+    extra = FlatEquation(x - 1, "extra")
+    object.__setattr__(extra, "note", "kept")
+    for eqs, plain in [((FlatEquation(x, "a"), _SubEquation(y, "b")), True),
+                       ((FlatEquation(x, "a"), extra), True), ((), False), ((FlatEquation(y, "c"),), False)]:
+        flat = replace(_flat([x + y], ["x", "y"]), equations=eqs)
+        _, (_, state, packed) = flat.__reduce__()
+        assert ("equations" not in packed and state["equations"] is eqs) if plain else "equations" in packed
+        back = pickle.loads(pickle.dumps(flat))
+        assert type(back.equations) is tuple
+        assert [type(e) for e in back.equations] == [type(e) for e in eqs]
+        assert [e.__dict__ for e in back.equations] == [e.__dict__ for e in eqs]
