@@ -45,7 +45,10 @@ def has_conditions(red: ReducedSystem) -> bool:
     """Whether any expression of the model holds a relation or floor() (what `segment_time` and `Relations`
     rewrite). Checked once on the model's own (small) expressions: substitution cannot create one, so a model
     without them skips the scan of every substituted, larger expression (a third of codegen's time on a
-    chain of 1000 spring-dampers)."""
+    chain of 1000 spring-dampers). A system whose flat equations, parameters and bindings hold none
+    (`ReducedSystem.conditions` False, see `FlatSystem.conditions`) has none: no scan."""
+    if not red.conditions:
+        return False
     exprs = list(red.dependent_parameters.values()) + list(red.input_bindings.values())
     exprs += [e for _, e in red.aliases]
     for it in list(red.rhs_items) + list(red.observed_items):

@@ -25,6 +25,7 @@ from ..lang.variables import Discrete, Input, Output, Parameter, Variable
 from .graphs import Graph
 from .hybrid import build_spec
 from .ir import DiscreteInfo, FlatEquation, FlatSystem, InputInfo, ParamInfo, TimeEventSpec, VarInfo
+from .symbolic import holds_conditions
 from .templates import full_name, template_of
 
 
@@ -79,6 +80,7 @@ class _Flattener:
         self.sets: list = []
         self._connector_fields: dict = {}  # connector class -> (potentials, flows), once per flattening
         self._template_symbols: dict = {}  # id(template) -> (template, its local symbols), see _local_symbols
+        self.template_conditions = False   # whether a leaf's equations hold a relation or floor()
 
     # -- step 1: the component tree ------------------------------------------------------------------
     def components_step(self):
@@ -159,6 +161,7 @@ class _Flattener:
 
     def _leaf(self, comp, path):
         tpl = template_of(comp)
+        self.template_conditions = self.template_conditions or tpl.conditions
         ren = {}
         variables, derivatives, others = self._local_symbols(tpl)
         tvars = tpl.variables
@@ -311,8 +314,14 @@ def flatten(model: Model, external_inputs=()) -> FlatSystem:
     f.connections_step()
     f.port_sets_step()
     inputs = f.signal_sets_step()
+    # connection, free-end and signal equations are sums of symbols: conditions can only come from the
+    # components' equations, the parameter expressions, the input bindings, modes and time events
+    conditions = (f.template_conditions or bool(f.hybrid) or bool(f.time_events)
+                  or holds_conditions(p.value for p in f.parameters.values())
+                  or holds_conditions(i.binding for i in inputs.values() if i.binding is not None))
     return FlatSystem(model.name, tuple(f.equations), f.variables, f.derivatives, f.parameters, inputs, f.discrete,
-                      tuple(f.free_ends), tuple(f.sets), (), tuple(f.time_events), tuple(f.hybrid), f.components)
+                      tuple(f.free_ends), tuple(f.sets), (), tuple(f.time_events), tuple(f.hybrid), f.components,
+                      conditions)
 
 
 def template_signature(model: Model, external_inputs=()) -> str:

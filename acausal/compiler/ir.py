@@ -215,6 +215,10 @@ class FlatSystem:
     time_events: tuple = ()
     hybrid: tuple = ()           # per-component hybrid specs (modes, transitions), see events.py
     components: dict = field(default_factory=dict)   # path -> class name
+    # False only if no expression can hold a relation or floor(): none in the component equations, the
+    # parameter expressions and the input bindings, no modes and no time events (see `flatten`). Alias
+    # elimination, differentiation and solving make none, so the later passes skip their searches.
+    conditions: bool = True
 
     @property
     def unknowns(self) -> list:
@@ -254,6 +258,7 @@ class Template:
     parameters: tuple            # local parameter names
     discrete: tuple              # local discrete names
     signature: str               # text of the equations, for hashing
+    conditions: bool = True      # whether an equation holds a relation or floor() (symbolic.holds_conditions)
 
 
 
@@ -473,6 +478,7 @@ class ReducedSystem:
     hybrid: tuple = ()
     time_events: tuple = ()
     variables: dict = field(default_factory=dict)   # name -> VarInfo of every original variable
+    conditions: bool = True       # FlatSystem.conditions of the system it was reduced from
 
     def __str__(self):
         nb = sum(1 for i in self.rhs_items if isinstance(i, NumericBlock))

@@ -74,12 +74,12 @@ def _at_zero(r, syms):
     return r.xreplace(frozen).xreplace(zero).xreplace(back)
 
 
-def _solve_linear(r, v, origin):
+def _solve_linear(r, v, origin, conditions=True):
     """The explicit solution of r = 0 for v, or None when r is not linear in v or v is in one of r's
     conditions (its value would refer to itself: it is solved at run time, with the relation as a discrete
-    value)."""
+    value). `conditions` False: the system has no relations (`FlatSystem.conditions`), none to search."""
     a = tidy(r.diff(v))
-    if (not isinstance(a, se.Number) and v in a.free_symbols) or _relation_atoms(r, {v}):
+    if (not isinstance(a, se.Number) and v in a.free_symbols) or (conditions and _relation_atoms(r, {v})):
         return None
     r0 = r.xreplace({v: _ZERO})
     if a == _ZERO:                        # (comparing with the int 0 converts it on every call)
@@ -152,8 +152,9 @@ def _torn_loop(b, names, residuals, origin_of) -> list:
     return [NumericBlock(tuple(t.name for t in tears), tuple(res), tuple(inner), origins)]
 
 
-def _solve_blocks(sa: StructuralAnalysis, residuals, origin_of) -> list:
-    """Every block of the BLT as assignments and run-time solved blocks, in solving order."""
+def _solve_blocks(sa: StructuralAnalysis, residuals, origin_of, conditions=True) -> list:
+    """Every block of the BLT as assignments and run-time solved blocks, in solving order (`conditions`: see
+    `_solve_linear`)."""
     names = sa.var_names
     items = []
     for b in sa.blocks:
@@ -161,7 +162,7 @@ def _solve_blocks(sa: StructuralAnalysis, residuals, origin_of) -> list:
             items.extend(_torn_loop(b, names, residuals, origin_of))
             continue
         e, v = b.eqs[0], b.vars[0]
-        sol = _solve_linear(residuals[e], se.Symbol(names[v]), origin_of(e)) if b.solvable else None
+        sol = _solve_linear(residuals[e], se.Symbol(names[v]), origin_of(e), conditions) if b.solvable else None
         if sol is not None:
             items.append(Assign(names[v], sol, origin_of(e)))
         else:
@@ -199,7 +200,7 @@ def reduce_system(flat: FlatSystem, sa: StructuralAnalysis) -> ReducedSystem:
         src, k = sa.equations[e]
         return flat.equations[src].origin + (f" (differentiated {k}x)" if k else "")
 
-    items = _solve_blocks(sa, residuals, origin_of)
+    items = _solve_blocks(sa, residuals, origin_of, flat.conditions)
     states = [sa.var_names[v] for v in sa.states]
     sderivs = [sa.var_names[sa.der_of[v]] for v in sa.states]
     rhs_items, observed_items = _split_rhs(flat, items, sderivs)
@@ -220,7 +221,7 @@ def reduce_system(flat: FlatSystem, sa: StructuralAnalysis) -> ReducedSystem:
         tuple(free_params), tuple(flat.parameters[k].value for k in free_params), dependent,
         tuple(flat.inputs), bound, discrete, tuple(flat.discrete[d].start for d in discrete),
         tuple(start), tuple(nominal), eq_text, tuple(flat.hybrid), tuple(flat.time_events),
-        dict(flat.variables))
+        dict(flat.variables), flat.conditions)
 
 
 def _linear_system(res, tears):

@@ -65,6 +65,27 @@ def _ordered_atoms(expr, types) -> set:
     return memo[expr]
 
 
+#: what makes an expression hold conditions (`codegen.has_conditions`): relations, the conditions of a
+#: Piecewise, and floor()
+CONDITION_TYPES = (se.StrictLessThan, se.LessThan, se.Equality, se.Unequality, se.floor)
+
+
+def holds_conditions(exprs) -> bool:
+    """Whether any of `exprs` holds a relation or floor() (an object that is neither a number nor a symbolic
+    expression counts as holding one: it cannot be searched)."""
+    for e in exprs:
+        if isinstance(e, (int, float)):
+            continue
+        if not isinstance(e, se.Basic):
+            return True
+        try:
+            if atoms(e, *CONDITION_TYPES, ordered=False):
+                return True
+        except TypeError:
+            return True
+    return False
+
+
 def tidy(e):
     """Collapse Piecewise expressions whose branches are all equal (symengine's diff leaves them), to a
     fixed point (nested ones too)."""

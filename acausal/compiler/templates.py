@@ -24,6 +24,7 @@ from ..lang.symbolic import as_equation, der, pre, t as t_sym
 from ..lang.variables import Discrete, Input, Output, Parameter, Variable
 from .hybrid import mode_declaration, mode_residuals
 from .ir import Template
+from .symbolic import holds_conditions
 
 #: (component class, structure key) -> Template
 _TEMPLATES: dict = {}
@@ -169,6 +170,7 @@ def template_of(comp: Component) -> Template:
         texts.append(sympy.srepr(res))
     meta = repr(sorted(variables.items())) + repr(params) + repr(discrete) + _class_source_hash(cls)
     tpl = Template(cls.__qualname__, tuple(eqs), variables, frozenset(dvars), params, discrete,
-                   f"{cls.__module__}.{cls.__qualname__}{comp.structure_key()}:{meta}:" + "|".join(texts))
+                   f"{cls.__module__}.{cls.__qualname__}{comp.structure_key()}:{meta}:" + "|".join(texts),
+                   holds_conditions(eqs))
     _TEMPLATES[key] = tpl
     return tpl

@@ -26,6 +26,8 @@ import pytest
 import symengine as se
 import sympy
 
+import acausal as ac
+
 from acausal.compiler.incidence import build_incidence
 from acausal.compiler.ir import FlatEquation, FlatSystem, VarInfo
 from acausal.compiler.symbolic import atoms, safe_diff
@@ -133,7 +135,6 @@ def test_atoms_is_symengines_set_in_its_order_on_model_expressions(name):
     relations and time events are numbered)."""
     import importlib
 
-    import acausal as ac
     red = ac.compile_model(importlib.import_module("acausal.models." + name).model()).reduced
     exprs = []
     for it in list(red.rhs_items) + list(red.observed_items):
@@ -405,7 +406,6 @@ def test_systems_pickle_their_records_as_columns_and_load_the_same(name):
     import importlib
     import pickle
 
-    import acausal as ac
     from acausal.compiler import ir
     if name == "chain":
         from benchmarks.chain import build_chain
@@ -444,3 +444,80 @@ def test_record_columns_fall_back_to_plain_pickling():
         assert type(back.equations) is tuple
         assert [type(e) for e in back.equations] == [type(e) for e in eqs]
         assert [e.__dict__ for e in back.equations] == [e.__dict__ for e in eqs]
+
+
+# -- systems without conditions: FlatSystem.conditions ---------------------------------------------------------
+
+class _QuadraticDrag(ac.Component):
+    """A drag torque to ground, tau = d |w| w: non-smooth (Abs), no relation."""
+
+    flange = ac.RotationalFlange(doc="Flange")
+    d = ac.Parameter(unit="N*m*s**2/rad**2", doc="Drag coefficient", default=0.2)
+    w = ac.Variable(unit="rad/s", doc="Speed")
+
+    def equations(self):
+        return [ac.Eq(self.w, ac.der(self.flange.phi)), ac.Eq(self.flange.tau, self.d * ac.Abs(self.w) * self.w)]
+
+
+def _drag_model(tau, J_expr=None):
+    from acausal.library.rotational import Inertia, Torque
+    m = ac.Model("drag_conditions")
+    src = m.add(Torque("src", tau=tau))
+    j = m.add(Inertia("j", J=2.0 if J_expr is None else J_expr))
+    drag = m.add(_QuadraticDrag("drag"))
+    m.connect(src.flange, j.flange_a)
+    m.connect(j.flange_b, drag.flange)
+    return m
+
+
+def test_conditions_flag_and_the_searches_it_skips():
+    """`FlatSystem.conditions` is False only for a model whose components, parameters and bindings hold no
+    relation or floor(): then every expression of its reduced system holds none either (the full search, as
+    codegen.has_conditions does it, finds none), and the compiled model is the one compiled with the flag
+    forced on (the searches done)."""
+    from dataclasses import replace
+
+    from acausal.compiler import codegen
+    from acausal.compiler.aliases import eliminate_aliases
+    from acausal.compiler.flatten import flatten
+    from acausal.compiler.incidence import build_incidence
+    from acausal.compiler.reduce import reduce_system
+    from acausal.compiler.structure import analyze_structure
+    from acausal.compiler.symbolic import holds_conditions
+    t = ac.t
+    plain = _drag_model(3.0 * ac.sin(2.0 * t))
+    assert not flatten(plain).conditions
+    # a relation in a binding, in a parameter expression, a floor(): conditions
+    assert flatten(_drag_model(ac.if_else(t < 0.5, 3.0, 0.0))).conditions
+    assert flatten(_drag_model(3.0 * sympy.floor(2 * t))).conditions
+    J = sympy.Symbol("J0", real=True)
+    assert flatten(_drag_model(1.0, J_expr=sympy.Piecewise((2.0, J > 1), (3.0, True)))).conditions
+
+    def compiled(flag):
+        flat = flatten(plain)
+        flat = replace(flat, conditions=flag)
+        fa = eliminate_aliases(flat)
+        sa = analyze_structure(build_incidence(fa), "drag", flat.free_ends)
+        red = reduce_system(fa, sa)
+        return red, codegen.generate(red)
+    red0, num0 = compiled(False)
+    red1, num1 = compiled(True)
+    assert not red0.conditions and red1.conditions
+    exprs = [it.expr for it in red1.rhs_items + red1.observed_items] + [e for _, e in red1.aliases]
+    assert exprs and not holds_conditions(exprs) and not codegen.has_conditions(red1)
+    assert [(type(a).__name__, str(a)) for a in red0.rhs_items] == [(type(a).__name__, str(a)) for a in red1.rhs_items]
+    assert num0.obs_source == num1.obs_source and num0.relation_texts == num1.relation_texts == ()
+    W = np.linspace(0.3, 1.7, num0.n_slots)
+    assert np.array_equal(num0.evaluate(W.copy()), num1.evaluate(W.copy()))
+
+
+@pytest.mark.parametrize("f", [se.Abs, se.sign, se.sin, se.exp, se.sqrt, se.tanh, se.atan, se.log,
+                               lambda u: se.Max(u, 2 * x), lambda u: se.Min(u, a), lambda u: se.ceiling(u),
+                               lambda u: se.atan2(u, a), lambda u: u ** a])
+def test_derivatives_make_no_conditions(f):
+    """What `FlatSystem.conditions` relies on: symbolic differentiation (d/dx, d/dt through a chain of
+    symbols) of a function without relations gives no relation or floor()."""
+    from acausal.compiler.symbolic import holds_conditions
+    e = f(x * y + a) * y
+    assert not holds_conditions([e])
+    assert not holds_conditions([e.diff(x), e.diff(y), e.diff(x).diff(y), e.diff(a).diff(a)])
