@@ -43,7 +43,7 @@ def _pack(records, cls):
     fields, else ("plain", records)."""
     names = _field_names(cls)
     n = len(names)
-    if not all(type(r) is cls and len(r.__dict__) == n for r in records):
+    if records and (set(map(type, records)) != {cls} or set(map(len, map(vars, records))) != {n}):
         return ("plain", records)
     rows = list(map(attrgetter(*names), records)) if n > 1 else [(getattr(r, names[0]),) for r in records]
     return ("columns", len(rows), tuple(zip(*rows)) if rows else ())
