@@ -2,9 +2,10 @@
 
 Each component class (with its options) is turned into equations once, with local names (a template, see
 `templates`); every instance is then a renaming of its template. Connections are grouped into connection sets
-(connected components of the port graph): potentials become equal along a spanning tree of the set, flows sum to zero,
-and an unconnected port is a free end whose flows are zero. Every equation keeps its origin. Components with
-modes also give a `HybridSpec` (`hybrid.build_spec`).
+(connected components of the port graph, `graphs.Graph`): potentials become equal along a spanning tree of the
+set, flows sum to zero, and an unconnected port is a free end whose flows are zero. Every equation keeps its
+origin. Components with modes also give a `HybridSpec` (`hybrid.build_spec`). The flat system records whether
+any expression can hold a relation or floor() (`FlatSystem.conditions`).
 
 The steps, in order: `_Flattener.components` walks the component tree (parameters, ports, signals, the
 renamed template equations, time events, hybrid specs), `connections` builds the port and signal graphs,
