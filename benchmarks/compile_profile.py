@@ -8,8 +8,11 @@ of bundled models.
 For each N: `compile_model` of the B1 chain (`benchmarks/chain.py`'s `build_chain`) into a fresh cache
 directory: wall and CPU time of the whole compile, the CPU time of every pass (the pass functions of
 `acausal.api` wrapped with `time.process_time` in this process only: signature (the cache key: every
-component's equation template), flatten, aliases, incidence, structure, reduce, codegen, cache_store), then a compile from that cache (wall). CPU time is the figure to compare on a
-machine shared with other jobs: their load inflates wall times, not this process's CPU time. Then the growth
+component's equation template), flatten, aliases, incidence, structure, reduce, codegen, cache_store), then
+a compile from that cache (wall): in the same process ("cached") and in a new one ("fresh hit": a script's
+first compile, whose cache key builds every component's template; the model is built before the clock
+starts; nan if it did not come from the cache). CPU time is the figure to compare on a machine shared with
+other jobs: their load inflates wall times, not this process's CPU time. Then the growth
 exponent of each pass between consecutive sizes, log(t2 / t1) / log(N2 / N1): about 1 for a linear pass, 2 for
 a quadratic one. With ``--cprofile N`` the top functions of one cold compile at that N by own time and by
 cumulative time (cProfile roughly doubles the times; read the shares, not the figures).
@@ -61,11 +64,14 @@ def _instrument():
     api._cache.store = wrap("cache_store", api._cache.store)
 
 
-def one_compile(N):
+def one_compile(N, fresh=False):
+    """Cold compile of the chain into a fresh cache directory, then from that cache in this process and
+    (`fresh`) in a new one: (cold wall, cold CPU, cached wall, CPU per pass, fresh-process hit wall or nan)."""
     import acausal as ac
     from benchmarks.chain import build_chain
     model = build_chain(N)
     CPU.clear()
+    hit = float("nan")
     with tempfile.TemporaryDirectory() as tmp:
         t0, c0 = time.perf_counter(), time.process_time()
         ac.compile_model(model, cache=True, cache_dir=tmp)
@@ -75,7 +81,25 @@ def one_compile(N):
         t0 = time.perf_counter()
         ac.compile_model(model, cache=True, cache_dir=tmp)
         cached = time.perf_counter() - t0
-    return cold, cold_cpu, cached, passes
+        if fresh:
+            import json
+            import subprocess
+            out = subprocess.run([sys.executable, __file__, "--hit-chain", str(N), "--cache-dir", tmp],
+                                 capture_output=True, text=True, check=True).stdout
+            r = json.loads(out.strip().splitlines()[-1])
+            hit = r["hit"] if r["from_cache"] else float("nan")
+    return cold, cold_cpu, cached, passes, hit
+
+
+def chain_cache_hit(N, cache_dir):
+    """The chain compiled from the cache in a fresh process (imports and the model's construction not
+    timed): wall time, and whether it did come from the cache."""
+    import acausal as ac
+    from benchmarks.chain import build_chain
+    model = build_chain(N)
+    t0 = time.perf_counter()
+    cm = ac.compile_model(model, cache=True, cache_dir=cache_dir)
+    return {"hit": time.perf_counter() - t0, "from_cache": cm.from_cache}
 
 
 def _model_spec(spec):
@@ -177,6 +201,7 @@ def main(argv=None):
     ap.add_argument("--models", nargs="+", default=None, metavar="NAME[:key=value,...]")
     ap.add_argument("--one-model", default=None, help=argparse.SUPPRESS)
     ap.add_argument("--hit", default=None, help=argparse.SUPPRESS)
+    ap.add_argument("--hit-chain", type=int, default=None, help=argparse.SUPPRESS)
     ap.add_argument("--cache-dir", default=None, help=argparse.SUPPRESS)
     ap.add_argument("--cprofile-model", default=None, metavar="NAME[:key=value,...]")
     args = ap.parse_args(argv)
@@ -192,6 +217,10 @@ def main(argv=None):
         import json
         print(json.dumps(cache_hit(args.hit, args.cache_dir)))
         return
+    if args.hit_chain:
+        import json
+        print(json.dumps(chain_cache_hit(args.hit_chain, args.cache_dir)))
+        return
     _instrument()
     one_compile(10)                                         # warm the process (LLVM, symengine, imports)
     if args.one_model:
@@ -200,13 +229,14 @@ def main(argv=None):
         return
     print(f"cold compile of the chain (fresh cache dir), load average {os.getloadavg()[0]:.2f}; "
           "wall and CPU [s] of the compile, CPU [s] per pass, wall [s] from the cache")
-    print(f"{'N':>6} {'wall':>7} {'CPU':>7} " + " ".join(f"{p:>11}" for p in PASSES) + f" {'cached':>7}")
+    print(f"{'N':>6} {'wall':>7} {'CPU':>7} " + " ".join(f"{p:>11}" for p in PASSES) + f" {'cached':>7}"
+          + f" {'fresh hit':>9}")
     rows = {}
     for N in args.sizes:
-        cold, cpu, cached, tm = one_compile(N)
+        cold, cpu, cached, tm, hit = one_compile(N, fresh=True)
         rows[N] = (cpu, tm)
         print(f"{N:6d} {cold:7.2f} {cpu:7.2f} " + " ".join(f"{tm.get(p, float('nan')):11.3f}" for p in PASSES)
-              + f" {cached:7.3f}", flush=True)
+              + f" {cached:7.3f} {hit:9.3f}", flush=True)
     sizes = sorted(rows)
     for a, b in zip(sizes[:-1], sizes[1:]):
         def k(ta, tb):
