@@ -11,24 +11,39 @@ from __future__ import annotations
 
 from dataclasses import replace
 
-import networkx as nx
 import symengine as se
 
+from .graphs import Graph
 from .ir import FlatEquation, FlatSystem
 
 _KIND_RANK = {"variable": 0, "output": 1, "input": 2, "potential": 3, "flow": 3}
 
 
+_SYMBOL = type(se.Symbol("x"))
+_MINUS_ONE = type(se.Integer(-1))
+
+
 def _signed_unknown(term, unknown):
     """(name, sign) if term is +-x for an unknown x, else None."""
-    if isinstance(term, se.Symbol):
-        return (term.name, 1) if term.name in unknown else None
-    if isinstance(term, se.Mul) and len(term.args) == 2:
-        a, b = term.args
+    if type(term) is _SYMBOL or isinstance(term, se.Symbol):
+        name = term.name
+        return (name, 1) if name in unknown else None
+    if isinstance(term, se.Mul):
+        args = term.args                      # (a new tuple of new objects on every access: read once)
+        if len(args) != 2:
+            return None
+        a, b = args
         if isinstance(b, se.Number):
             a, b = b, a
-        if isinstance(a, se.Number) and isinstance(b, se.Symbol) and b.name in unknown and abs(float(a)) == 1.0:
-            return (b.name, 1 if float(a) > 0 else -1)
+        if isinstance(a, se.Number) and isinstance(b, se.Symbol):
+            name = b.name
+            if name not in unknown:
+                return None
+            if type(a) is _MINUS_ONE:         # the usual coefficient: -1 (a product never has 1)
+                return (name, -1)
+            fa = float(a)
+            if abs(fa) == 1.0:
+                return (name, 1 if fa > 0 else -1)
     return None
 
 
@@ -59,7 +74,7 @@ def _classify(r, unknown):
 def _alias_graph(flat: FlatSystem, unknown: set, der_of: dict):
     """The graph of `a = +-b` equations (edges with sign and equation index) and the `a = known` equations
     (var -> [(value, equation index)])."""
-    g = nx.Graph()
+    g = Graph()
     consts: dict = {}
     for i, eq in enumerate(flat.equations):
         c = _classify(eq.residual, unknown)
@@ -69,7 +84,7 @@ def _alias_graph(flat: FlatSystem, unknown: set, der_of: dict):
             _, a, b, s = c
             if a in der_of or b in der_of:
                 continue              # derivative aliases follow from their variables
-            g.add_edge(a, b, sign=s, eq=i)
+            g.add_edge(a, b, (s, i))            # (sign, equation); a repeated pair keeps the last
         else:
             _, a, value = c
             if a not in der_of:
@@ -88,14 +103,14 @@ def _classes(flat: FlatSystem, g, differentiated: set):
                 _KIND_RANK.get(info.kind, 4) if info else 4, v.count("."), len(v), v)
 
     root_of, sign_of, used = {}, {}, set()
-    for nodes in nx.connected_components(g):
+    for nodes in g.components():
         root = min(nodes, key=rank)
         sign_of[root], root_of[root] = 1, root
-        for a, b in nx.bfs_edges(g, root):
-            e = g.edges[a, b]
-            sign_of[b] = sign_of[a] * e["sign"]
+        for a, b in g.bfs_edges(root):
+            sign, eq = g.adj[a][b]
+            sign_of[b] = sign_of[a] * sign
             root_of[b] = root
-            used.add(e["eq"])
+            used.add(eq)
     return root_of, sign_of, used
 
 
@@ -127,11 +142,12 @@ def eliminate_aliases(flat: FlatSystem) -> FlatSystem:
     const_root = _constant_roots(consts, root_of, sign_of, differentiated, used)
 
     subst, observed, removed = {}, [], set()
+    sign_expr = {1: se.Integer(1), -1: se.Integer(-1)}      # what `* s` converts the int s to, made once
     for v, r in root_of.items():
         if v == r and r not in const_root:
             continue
         s = sign_of[v]
-        expr = const_root[r] * s if r in const_root else se.Symbol(r) * s
+        expr = const_root[r] * sign_expr[s] if r in const_root else se.Symbol(r) * sign_expr[s]
         subst[se.Symbol(v)] = expr
         removed.add(v)
         observed.append((v, expr))
@@ -139,7 +155,7 @@ def eliminate_aliases(flat: FlatSystem) -> FlatSystem:
             dv = flat.derivatives[v]
             if r in const_root:
                 raise AssertionError("differentiated variable eliminated by a constant")
-            dexpr = se.Symbol(flat.derivatives[r]) * s
+            dexpr = se.Symbol(flat.derivatives[r]) * sign_expr[s]
             subst[se.Symbol(dv)] = dexpr
             observed.append((dv, dexpr))
     for v in consts:

@@ -66,13 +66,25 @@ def llvm_opt_level(n_outputs: int, n_ops: int) -> int:
     return 0
 
 
+def _op_count(exprs, enough: int) -> int:
+    """The operation count of `exprs` (symengine's `count_ops`), summed until it reaches `enough`."""
+    n = 0
+    for e in exprs:
+        n += se.count_ops(e)
+        if n >= enough:
+            break
+    return n
+
+
 def _lambdify(args, exprs, *, cse=True, opt=None):
     exprs = list(exprs) or [se.Integer(0)]
     if BACKEND == "numpy":
         return NumpyFunction(args, exprs)
-    n_ops = sum(se.count_ops(e) for e in exprs) if len(exprs) < 20000 else 10 ** 6
     if BACKEND == "llvm":
         if opt is None:
+            # `llvm_opt_level` only compares the count with 8000 (more than 300 outputs) or 400 000: the
+            # count up to that bound gives the same level
+            n_ops = _op_count(exprs, 8000 if len(exprs) > 300 else 400_000) if len(exprs) < 20000 else 10 ** 6
             opt = llvm_opt_level(len(exprs), n_ops)
         try:
             return se.Lambdify(list(args), exprs, backend="llvm", cse=cse, opt_level=opt)
@@ -144,6 +156,12 @@ _SYMBOL, _ADD, _MUL, _INTEGER, _REAL = (type(se.Symbol("x")), type(se.Symbol("x"
                                         type(se.RealDouble(0.5)))
 
 
+#: the exact types of symengine's integers (1, -1 and 0 have their own) and rationals: equal values, equal
+#: texts (not doubles: 0.0 and -0.0 are equal, their texts are not)
+_NUMBER_TYPES = frozenset(type(x) for x in (se.Integer(2), se.Integer(1), se.Integer(-1), se.Integer(0),
+                                            se.Rational(1, 3)))
+
+
 class NumpyPrinter:
     """Prints symengine expressions as numpy source over identifiers given by `names`.
 
@@ -158,11 +176,18 @@ class NumpyPrinter:
         self.pre: list = []
         self._depth = 0
         self._n_hoisted = 0
+        self._numbers: dict = {}       # (type, number) -> its text: the same few numbers recur everywhere
 
     def __call__(self, e) -> str:
         t = type(e)
         if t is _SYMBOL:               # the most common node, never hoisted: printed without the depth count
             return self.names[e.name]
+        if t in _NUMBER_TYPES:         # never hoisted either (no arguments); its text computed once
+            key = (t, e)
+            text = self._numbers.get(key)
+            if text is None:
+                text = self._numbers[key] = self._print(e)
+            return text
         self._depth += 1
         try:
             if self._depth > self.HOIST_DEPTH and e.args and not isinstance(e, se.Symbol):
@@ -175,10 +200,12 @@ class NumpyPrinter:
                 self._n_hoisted += 1
                 self.pre.append(f"{name} = {code}")
                 return name
-            if t is _ADD:              # the same text as `_print`, one call less per node
-                return "(" + " + ".join([self(a) for a in e.args]) + ")"
+            if t is _ADD:              # the same text as `_print`, one call less per node (and per symbol)
+                names = self.names
+                return "(" + " + ".join([names[a.name] if type(a) is _SYMBOL else self(a) for a in e.args]) + ")"
             if t is _MUL:
-                return "(" + "*".join([self(a) for a in e.args]) + ")"
+                names = self.names
+                return "(" + "*".join([names[a.name] if type(a) is _SYMBOL else self(a) for a in e.args]) + ")"
             return self._print(e)
         finally:
             self._depth -= 1

@@ -2,9 +2,10 @@
 
 Each component class (with its options) is turned into equations once, with local names (a template, see
 `templates`); every instance is then a renaming of its template. Connections are grouped into connection sets
-(networkx connected components): potentials become equal along a spanning tree of the set, flows sum to zero,
-and an unconnected port is a free end whose flows are zero. Every equation keeps its origin. Components with
-modes also give a `HybridSpec` (`hybrid.build_spec`).
+(connected components of the port graph, `graphs.Graph`): potentials become equal along a spanning tree of the
+set, flows sum to zero, and an unconnected port is a free end whose flows are zero. Every equation keeps its
+origin. Components with modes also give a `HybridSpec` (`hybrid.build_spec`). The flat system records whether
+any expression can hold a relation or floor() (`FlatSystem.conditions`).
 
 The steps, in order: `_Flattener.components` walks the component tree (parameters, ports, signals, the
 renamed template equations, time events, hybrid specs), `connections` builds the port and signal graphs,
@@ -14,7 +15,6 @@ external).
 
 from __future__ import annotations
 
-import networkx as nx
 import symengine as se
 from symengine.lib.symengine_wrapper import DictBasic
 import sympy
@@ -23,8 +23,10 @@ from ..errors import ConnectError, ModelError, ParameterError
 from ..lang.components import Composite, Model, PortRef, SignalRef
 from ..lang.symbolic import t as t_sym
 from ..lang.variables import Discrete, Input, Output, Parameter, Variable
+from .graphs import Graph
 from .hybrid import build_spec
 from .ir import DiscreteInfo, FlatEquation, FlatSystem, InputInfo, ParamInfo, TimeEventSpec, VarInfo
+from .symbolic import holds_conditions
 from .templates import full_name, template_of
 
 
@@ -69,14 +71,17 @@ class _Flattener:
         self.param_problems: list = []
         self.input_bindings: dict = {}     # full input name -> expression
         self.comp_inputs: dict = {}        # full input name -> (unit, component)
-        self.port_graph = nx.Graph()
+        self.port_graph = Graph()
         self.port_info: dict = {}          # node -> (full port path, side, connector class)
-        self.sig_graph = nx.Graph()
+        self.sig_graph = Graph()
         self.sig_info: dict = {}           # node -> (full signal path, role: driver|driven)
         self.edge_origin: dict = {}
         self.composite_connections: list = []
         self.free_ends: list = []
         self.sets: list = []
+        self._connector_fields: dict = {}  # connector class -> (potentials, flows), once per flattening
+        self._template_symbols: dict = {}  # id(template) -> (template, its local symbols), see _local_symbols
+        self.template_conditions = False   # whether a leaf's equations hold a relation or floor()
 
     # -- step 1: the component tree ------------------------------------------------------------------
     def components_step(self):
@@ -142,21 +147,38 @@ class _Flattener:
             raise ModelError(f"Composite {type(comp).__name__} declares Variable {k}",
                              hint="a composite gets its behaviour from its parts; move it into a part")
 
+    def _local_symbols(self, tpl):
+        """The local symbols of a template, in renaming order: (variables, derivatives, parameters and
+        discretes), each a list of (local name, symbol); made once per template and flattening (every
+        instance renames the same ones)."""
+        got = self._template_symbols.get(id(tpl))
+        if got is None:
+            got = self._template_symbols[id(tpl)] = (
+                tpl,
+                [(local, se.Symbol(local)) for local in tpl.variables],
+                [(local, se.Symbol(f"der({local})")) for local in tpl.derivatives],
+                [(local, se.Symbol(local)) for local in tpl.parameters + tpl.discrete])
+        return got[1:]
+
     def _leaf(self, comp, path):
         tpl = template_of(comp)
+        self.template_conditions = self.template_conditions or tpl.conditions
         ren = {}
-        for local, (kind, unit, doc, start, pref, nom, role) in tpl.variables.items():
+        variables, derivatives, others = self._local_symbols(tpl)
+        tvars = tpl.variables
+        for local, sym in variables:
+            kind, unit, doc, start, pref, nom, role = tvars[local]
             full = f"{path}.{local}"
-            ren[se.Symbol(local)] = se.Symbol(full)
+            ren[sym] = se.Symbol(full)
             if kind == "input":
                 continue           # classified by signal_sets (connected, bound or external)
             self.variables[full] = VarInfo(full, kind, unit, doc, path, start, pref, nom, role)
-        for local in tpl.derivatives:
+        for local, sym in derivatives:
             full = full_name(local, path)
             self.derivatives[full] = f"der({full})"
-            ren[se.Symbol(f"der({local})")] = se.Symbol(f"der({full})")
-        for local in tpl.parameters + tpl.discrete:
-            ren[se.Symbol(local)] = se.Symbol(f"{path}.{local}")
+            ren[sym] = se.Symbol(f"der({full})")
+        for local, sym in others:
+            ren[sym] = se.Symbol(f"{path}.{local}")
         cls_name = type(comp).__name__
         # symengine converts a Python dict into its own map on every xreplace call: once per component
         ren_map = DictBasic(ren)
@@ -204,13 +226,22 @@ class _Flattener:
             self.edge_origin[frozenset((a, b))] = origin
 
     # -- step 3: physical connection sets ------------------------------------------------------------
+    def _fields_of(self, cls):
+        """(potentials, flows) of a connector class (each class's fields walk its MRO: once per flattening)."""
+        pf = self._connector_fields.get(cls)
+        if pf is None:
+            pf = self._connector_fields[cls] = (cls.potentials(), cls.flows())
+        return pf
+
     def port_sets_step(self):
-        for nodes in nx.connected_components(self.port_graph):
+        g = self.port_graph
+        for nodes in g.components():
             nodes = sorted(nodes)
             cls = self.port_info[nodes[0]][2]
+            potentials, flows = self._fields_of(cls)
             if len(nodes) == 1:
                 pth, side, _ = self.port_info[nodes[0]]
-                for f in cls.flows():
+                for f in flows:
                     self.equations.append(FlatEquation(se.Symbol(f"{pth}.{f}"), f"free end {pth} ({f} = 0)",
                                                        "free_end"))
                 if side == "in":
@@ -218,15 +249,14 @@ class _Flattener:
                 continue
             self.sets.append(tuple(f"{n[0]}" + ("" if n[1] == "in" else " (inside)") for n in nodes))
             # `nodes` is a whole connected component: searching the graph itself visits the same edges in the
-            # same order as its subgraph view would, without the view's filtering on every step
-            g = self.port_graph
-            for a, b in nx.bfs_edges(g, nodes[0]):
+            # same order as its subgraph would
+            for a, b in g.bfs_edges(nodes[0]):
                 org = self.edge_origin.get(frozenset((a, b)), "connect")
-                for f in cls.potentials():
+                for f in potentials:
                     self.equations.append(FlatEquation(se.Symbol(f"{a[0]}.{f}") - se.Symbol(f"{b[0]}.{f}"), org,
                                                        "connect"))
-            origins = sorted({self.edge_origin.get(frozenset(e), "connect") for e in g.edges(nodes)})
-            for f in cls.flows():
+            origins = sorted({self.edge_origin.get(e, "connect") for e in g.incident_edges(nodes)})
+            for f in flows:
                 terms = [se.Symbol(f"{n[0]}.{f}") * (1 if n[1] == "in" else -1) for n in nodes]
                 self.equations.append(FlatEquation(se.Add(*terms), "; ".join(origins) + f" (sum of {f})",
                                                    "connect"))
@@ -234,14 +264,14 @@ class _Flattener:
     # -- step 4: signal connection sets and the inputs ------------------------------------------------
     def signal_sets_step(self) -> dict:
         problems, inputs, connected = [], {}, set()
-        for nodes in nx.connected_components(self.sig_graph):
+        for nodes in self.sig_graph.components():
             nodes = sorted(nodes)
             if len(nodes) == 1:
                 continue
             drivers = [n for n in nodes if self.sig_info[n][1] == "driver"]
             driven = [n for n in nodes if self.sig_info[n][1] == "driven"]
-            origins = sorted({self.edge_origin.get(frozenset(e), "connect")
-                              for e in self.sig_graph.edges(nodes)})     # a whole component: its edges
+            origins = sorted({self.edge_origin.get(e, "connect")
+                              for e in self.sig_graph.incident_edges(nodes)})     # a whole component: its edges
             connected.update(n[0] for n in driven)
             if len(drivers) != 1:
                 what = "no output drives" if not drivers else f"{len(drivers)} outputs drive"
@@ -285,8 +315,14 @@ def flatten(model: Model, external_inputs=()) -> FlatSystem:
     f.connections_step()
     f.port_sets_step()
     inputs = f.signal_sets_step()
+    # connection, free-end and signal equations are sums of symbols: conditions can only come from the
+    # components' equations, the parameter expressions, the input bindings, modes and time events
+    conditions = (f.template_conditions or bool(f.hybrid) or bool(f.time_events)
+                  or holds_conditions(p.value for p in f.parameters.values())
+                  or holds_conditions(i.binding for i in inputs.values() if i.binding is not None))
     return FlatSystem(model.name, tuple(f.equations), f.variables, f.derivatives, f.parameters, inputs, f.discrete,
-                      tuple(f.free_ends), tuple(f.sets), (), tuple(f.time_events), tuple(f.hybrid), f.components)
+                      tuple(f.free_ends), tuple(f.sets), (), tuple(f.time_events), tuple(f.hybrid), f.components,
+                      conditions)
 
 
 def template_signature(model: Model, external_inputs=()) -> str:

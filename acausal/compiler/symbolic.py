@@ -65,9 +65,32 @@ def _ordered_atoms(expr, types) -> set:
     return memo[expr]
 
 
+#: what makes an expression hold conditions (`codegen.has_conditions`): relations, the conditions of a
+#: Piecewise, and floor()
+CONDITION_TYPES = (se.StrictLessThan, se.LessThan, se.Equality, se.Unequality, se.floor)
+
+
+def holds_conditions(exprs) -> bool:
+    """Whether any of `exprs` holds a relation or floor() (an object that is neither a number nor a symbolic
+    expression counts as holding one: it cannot be searched)."""
+    for e in exprs:
+        if isinstance(e, (int, float)):
+            continue
+        if not isinstance(e, se.Basic):
+            return True
+        try:
+            if atoms(e, *CONDITION_TYPES, ordered=False):
+                return True
+        except TypeError:
+            return True
+    return False
+
+
 def tidy(e):
     """Collapse Piecewise expressions whose branches are all equal (symengine's diff leaves them), to a
     fixed point (nested ones too)."""
+    if isinstance(e, se.Number):          # nothing to collapse (the common derivatives 1, -1, ...): no scan
+        return e
     for _ in range(10):
         new = _tidy_once(e)
         if new is e or new == e:          # `_tidy_once` returns e itself when it has nothing to collapse
@@ -120,6 +143,8 @@ def safe_diff(expr, sym, *, through_sign: bool = False):
     Non-smooth functions are rewritten by `nonsmooth_rewrite` first when needed; `through_sign` also
     differentiates sign() (to 0 almost everywhere)."""
     d = expr.diff(sym)
+    if isinstance(d, se.Number):          # no Derivative or Piecewise in a number: no scan
+        return d
     special = atoms(d, se.Derivative, se.Piecewise, ordered=False)
     if not special:
         return d                          # the common case: nothing to zero, rewrite or tidy (one scan)
