@@ -695,7 +695,9 @@ class HybridRunner:
         d = np.array(ev.W[ev.ds], dtype=float)
         self._events, self._recent, self._stalls, self._last_stall_t = [], [], 0, None
         self._moved = set()                           # components whose mode changed at the last event instant
-        self._out = ([], [], [], [])                  # times, states, discrete rows, segment midpoints
+        # times, states (points x states), discrete values (runs: rows of values and how many points hold
+        # each), segment midpoints, one piece per record
+        self._out = ([], [], [], [])
         self._nsteps = self._nseg = 0
         if self.hybrid or self.n_rel:
             d, x, _ = self._decide(t0, x, d, True)      # the start modes (recorded in res.modes, not as events)
@@ -835,7 +837,7 @@ class HybridRunner:
             T_out, X_out, D_out, M_out = self._out
             T_out.append(np.concatenate(T))
             X_out.append(np.concatenate(X, axis=1).T)
-            D_out.append(np.repeat(D[which], counts, axis=0).T)
+            D_out.append((D[which], counts))
             M_out.append(np.repeat(tmids[:kept], lens + 2))
         d, tmid, start = D[kept], float(tmids[kept]), int(starts[kept]) if kept < n_tog else int(ends[-1])
         if kept < n_tog:
@@ -933,7 +935,7 @@ class HybridRunner:
         T_out, X_out, D_out, M_out = self._out
         T_out.append(ts)
         X_out.append(xs)
-        D_out.append(np.repeat(d[:, None], len(ts), axis=1))
+        D_out.append((d[None, :], (len(ts),)))
         M_out.append(np.full(len(ts), tmid))
 
     def _event_instant(self, t, x, d, fired, tmid, stops, t1):
@@ -998,27 +1000,60 @@ class HybridRunner:
 
     def _assemble(self, t0, x, d) -> RunOutput:
         """The recorded points as arrays, without the exact duplicates that restarts produce (event
-        duplicates stay: their discrete values or time conditions differ)."""
+        duplicates stay: their discrete values or time conditions differ). Each array is written once, from
+        the recorded pieces less the dropped points: a point is dropped when it equals the one before it in
+        time, state, discrete values and (where conditions on time exist) segment midpoint, the same
+        element-wise comparisons as point by point; only a point at the same time as the one before can be
+        one, so the rest is compared there."""
         T_out, X_out, D_out, M_out = self._out
-        T = np.concatenate(T_out) if T_out else np.array([t0])
-        X = (X_out[0] if len(X_out) == 1 else np.vstack(X_out)) if X_out else x[None, :]
-        D = np.hstack(D_out) if D_out else d[:, None]
-        M = np.concatenate(M_out) if M_out else np.array([t0])
-        # a point is dropped when it equals the one before it in time, state, discrete values and (where
-        # conditions on time exist) segment midpoint: the same element-wise comparisons as point by point
-        # (only a point at the same time as the one before can be a duplicate: the rest is compared there)
-        if len(T) > 1:
-            i = np.flatnonzero(T[1:] == T[:-1])
-            if len(i):
-                dup = np.all(X[i + 1] == X[i], axis=1) & np.all(D[:, i + 1] == D[:, i], axis=0)
-                if self._has_time_conditions:
-                    dup &= M[i + 1] == M[i]
-                if dup.any():
-                    keep = np.ones(len(T), dtype=bool)
-                    keep[i[dup] + 1] = False
-                    T, X, D, M = T[keep], X[keep], D[:, keep], M[keep]
-        if X_out and len(X_out) == 1 and X is X_out[0]:
-            X = np.ascontiguousarray(X)          # (its own array, not a view of the last segment's output)
+        if not T_out:
+            modes = {}
+            for h in self.hybrid:
+                modes.update(mode_history(h, d[:, None], self.cm.numeric.discrete_names))
+            return RunOutput(np.array([t0]), x[None, :].copy(), d[:, None].copy(), np.array([t0]), self._events,
+                             modes, self._nsteps, self._nseg, True, "ok")
+        T = np.concatenate(T_out)
+        M = np.concatenate(M_out)
+        rows = np.concatenate([r for r, _ in D_out], axis=0)              # (runs, discrete values)
+        counts = np.concatenate([np.asarray(c, dtype=np.intp) for _, c in D_out])
+        lens = np.array([len(t_) for t_ in T_out], dtype=np.intp)
+        first = np.concatenate(([0], np.cumsum(lens)[:-1]))              # first point of each piece
+        drop = []
+        cand = np.flatnonzero(T[1:] == T[:-1])
+        if len(cand):
+            run_end = np.cumsum(counts)
+            for i in cand.tolist():
+                pa, pb = (int(np.searchsorted(first, k, side="right")) - 1 for k in (i, i + 1))
+                ra, rb = (int(np.searchsorted(run_end, k, side="right")) for k in (i, i + 1))
+                if (bool(np.all(X_out[pb][i + 1 - first[pb]] == X_out[pa][i - first[pa]]))
+                        and bool(np.all(rows[rb] == rows[ra]))
+                        and (not self._has_time_conditions or M[i + 1] == M[i])):
+                    drop.append(i + 1)
+        if drop:
+            keep = np.ones(len(T), dtype=bool)
+            keep[drop] = False
+            T, M = T[keep], M[keep]
+            run_end = np.cumsum(counts)
+            for k in drop:
+                counts[int(np.searchsorted(run_end, k, side="right"))] -= 1
+            dropped = set(drop)
+            pieces = []
+            for p_, xs in enumerate(X_out):
+                f, n_p = int(first[p_]), len(xs)
+                cut = [k - f for k in drop if f <= k < f + n_p]
+                if not cut:
+                    pieces.append(xs)
+                    continue
+                a = 0
+                for c in cut:
+                    pieces.append(xs[a:c])
+                    a = c + 1
+                pieces.append(xs[a:])
+            del dropped
+        else:
+            pieces = X_out
+        X = np.concatenate(pieces, axis=0)
+        D = np.repeat(rows.T, counts, axis=1)
         modes = {}
         for h in self.hybrid:
             modes.update(mode_history(h, D, self.cm.numeric.discrete_names))

@@ -365,7 +365,7 @@ class JitSegments:
         if status == K.UNSOLVED:
             return None
         self.stats["samples"] += int(t_hit[1])
-        return (int(status), T[:n_out].copy(), Y[:n_out].T.copy(), int(fired), y_end.copy(), int(C[K.C_FEV]),
+        return (int(status), T[:n_out], Y[:n_out].T, int(fired), y_end.copy(), int(C[K.C_FEV]),
                 int(C[K.C_STEPS]), float(t_hit[0]), int(C[K.C_JEV]), int(C[K.C_LU]))
 
     def _kernel(self, t_span, y0, rtol, atol, max_step, guards, t_eval, toggle=None):
@@ -428,5 +428,5 @@ class JitSegments:
             return None
         self.stats["samples"] += int(t_hit[1])
         self._last_samples = int(t_hit[1])
-        return (int(status), T[:n_out].copy(), Y[:n_out].T.copy(), int(fired), y_end.copy(), nfev, nsteps,
+        return (int(status), T[:n_out], Y[:n_out].T, int(fired), y_end.copy(), nfev, nsteps,
                 float(t_hit[0]), toggles)
