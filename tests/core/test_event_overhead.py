@@ -16,7 +16,9 @@
 * the initial-value solve's plan (free states, their preference, the observed slice) is memoised per model and
   set of given names, the kinds of the x0 names too: the values are still checked at every call, a state given
   in one call and solved for in another gets its own plan, start values that satisfy the targets stay exactly,
-  and the Python-float convergence test is numpy's comparison.
+  and the Python-float convergence test is numpy's comparison;
+* the output assembly, which writes each array once from runs of discrete values and the state pieces less
+  the duplicates, gives the arrays of the earlier mask over all points, bit for bit.
 """
 
 from __future__ import annotations
@@ -414,3 +416,45 @@ def test_within_is_numpys_comparison(size):
             r[rng.integers(size)] = rng.choice([np.nan, np.inf, -np.inf, 0.0, -0.0])
         for tol in (1e-12, 1e-8, 1.0):
             assert initial_mod._within(r, tol, scale) == bool(np.all(np.abs(r) <= tol * scale))
+
+
+# -- output assembly --------------------------------------------------------------------------------------
+
+def _assemble_point_by_point(runner, t0, x, d):
+    """The assembly as the event loop did it before it wrote each array once: every piece's discrete values
+    expanded, everything stacked, then the duplicates dropped by a mask over all points."""
+    T_out, X_out, D_out, M_out = runner._out
+    T = np.concatenate(T_out)
+    X = np.vstack(X_out)
+    D = np.hstack([np.repeat(np.asarray(r).T, np.asarray(c, dtype=np.intp), axis=1) for r, c in D_out])
+    M = np.concatenate(M_out)
+    dup = (T[1:] == T[:-1]) & np.all(X[1:] == X[:-1], axis=1) & np.all(D[:, 1:] == D[:, :-1], axis=0)
+    if runner._has_time_conditions:
+        dup &= M[1:] == M[:-1]
+    keep = np.ones(len(T), dtype=bool)
+    keep[1:] = ~dup
+    return T[keep], X[keep], D[:, keep], M[keep], int(dup.sum())
+
+
+@pytest.mark.parametrize("name", ["b4", "dct_shift", "clutch_hydraulics", "msl.coupled_clutches"])
+def test_output_assembly_equals_the_point_by_point_one(monkeypatch, name):
+    """The arrays of a run (times, states, discrete values, segment midpoints) are those of the mask over all
+    points, bit for bit, with the same points dropped (restarts and kernel toggles make duplicates)."""
+    if name == "b4":
+        cm, t_end, opts = b4.stick_slip(), 1.0, dict(x0=b4.X0)
+    else:
+        cm, t_end, opts = _bundled(name)
+    seen = []
+    original = HybridRunner._assemble
+
+    def both(self, t0, x, d):
+        out = original(self, t0, x, d)
+        seen.append((out, _assemble_point_by_point(self, t0, x, d)))
+        return out
+    monkeypatch.setattr(HybridRunner, "_assemble", both)
+    ac.simulate(cm, t_end, **opts)
+    (out, (T, X, D, M, n_dropped)), = seen
+    assert n_dropped > 0                         # the run had duplicates to drop
+    for got, want in ((out.t, T), (out.x, X), (out.discrete, D), (out.t_mid, M)):
+        assert got.shape == want.shape and np.array_equal(got, want)
+    assert out.x.flags["C_CONTIGUOUS"] and out.discrete.flags["C_CONTIGUOUS"]
