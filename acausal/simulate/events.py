@@ -935,7 +935,7 @@ class HybridRunner:
         T_out, X_out, D_out, M_out = self._out
         T_out.append(ts)
         X_out.append(xs)
-        D_out.append((d[None, :], (len(ts),)))
+        D_out.append((d[None, :].copy(), (len(ts),)))
         M_out.append(np.full(len(ts), tmid))
 
     def _event_instant(self, t, x, d, fired, tmid, stops, t1):
@@ -1000,11 +1000,11 @@ class HybridRunner:
 
     def _assemble(self, t0, x, d) -> RunOutput:
         """The recorded points as arrays, without the exact duplicates that restarts produce (event
-        duplicates stay: their discrete values or time conditions differ). Each array is written once, from
-        the recorded pieces less the dropped points: a point is dropped when it equals the one before it in
-        time, state, discrete values and (where conditions on time exist) segment midpoint, the same
-        element-wise comparisons as point by point; only a point at the same time as the one before can be
-        one, so the rest is compared there."""
+        duplicates stay: their discrete values or time conditions differ). A point is dropped when it equals
+        the one before it in time, state, discrete values and (where conditions on time exist) segment
+        midpoint, the same element-wise comparisons as point by point; only a point at the same time as the
+        one before can be one, so the rest is compared there. The discrete values are recorded as runs (a
+        row of values and how many points hold it) and written out once, at the end."""
         T_out, X_out, D_out, M_out = self._out
         if not T_out:
             modes = {}
@@ -1016,43 +1016,20 @@ class HybridRunner:
         M = np.concatenate(M_out)
         rows = np.concatenate([r for r, _ in D_out], axis=0)              # (runs, discrete values)
         counts = np.concatenate([np.asarray(c, dtype=np.intp) for _, c in D_out])
-        lens = np.array([len(t_) for t_ in T_out], dtype=np.intp)
-        first = np.concatenate(([0], np.cumsum(lens)[:-1]))              # first point of each piece
-        drop = []
+        X = np.concatenate(X_out, axis=0)
         cand = np.flatnonzero(T[1:] == T[:-1])
         if len(cand):
-            run_end = np.cumsum(counts)
-            for i in cand.tolist():
-                pa, pb = (int(np.searchsorted(first, k, side="right")) - 1 for k in (i, i + 1))
-                ra, rb = (int(np.searchsorted(run_end, k, side="right")) for k in (i, i + 1))
-                if (bool(np.all(X_out[pb][i + 1 - first[pb]] == X_out[pa][i - first[pa]]))
-                        and bool(np.all(rows[rb] == rows[ra]))
-                        and (not self._has_time_conditions or M[i + 1] == M[i])):
-                    drop.append(i + 1)
-        if drop:
-            keep = np.ones(len(T), dtype=bool)
-            keep[drop] = False
-            T, M = T[keep], M[keep]
-            run_end = np.cumsum(counts)
-            for k in drop:
-                counts[int(np.searchsorted(run_end, k, side="right"))] -= 1
-            dropped = set(drop)
-            pieces = []
-            for p_, xs in enumerate(X_out):
-                f, n_p = int(first[p_]), len(xs)
-                cut = [k - f for k in drop if f <= k < f + n_p]
-                if not cut:
-                    pieces.append(xs)
-                    continue
-                a = 0
-                for c in cut:
-                    pieces.append(xs[a:c])
-                    a = c + 1
-                pieces.append(xs[a:])
-            del dropped
-        else:
-            pieces = X_out
-        X = np.concatenate(pieces, axis=0)
+            run_of = np.repeat(np.arange(len(counts)), counts)           # the run of each point
+            dup = (np.all(X[cand + 1] == X[cand], axis=1)
+                   & np.all(rows[run_of[cand + 1]] == rows[run_of[cand]], axis=1))
+            if self._has_time_conditions:
+                dup &= M[cand + 1] == M[cand]
+            drop = cand[dup] + 1
+            if len(drop):
+                keep = np.ones(len(T), dtype=bool)
+                keep[drop] = False
+                T, X, M = T[keep], X[keep], M[keep]
+                np.subtract.at(counts, run_of[drop], 1)
         D = np.repeat(rows.T, counts, axis=1)
         modes = {}
         for h in self.hybrid:
