@@ -14,6 +14,7 @@ factor on the compiled path. Then, per model, the cost of one evaluation of [x' 
     python benchmarks/jit_segments.py --opt-levels [--only ...]   # LLVM level 0 vs the default policy
     python benchmarks/jit_segments.py --versus Radau --only clutch_hydraulics   # RUN method vs another
     python benchmarks/jit_segments.py --per-step --only dct_shift dct_driveline    # a kernel step's cost
+    python benchmarks/jit_segments.py --eval-parts --only dct_shift    # one evaluation: stages, final function
 
 ``--per-step``: the kernel call of the model's longest segment (its RUN settings; RK45 or BDF kernel),
 repeated alone on copies of its inputs: the least CPU time per accepted step and per evaluation, with the
@@ -317,6 +318,79 @@ def per_step(name, mod, repeat=20):
     return {"evaluation": one, **rows}
 
 
+def eval_parts(name, mod, count=100000):
+    """One evaluation of [x' | guards | relations] split into its parts, in numba loops at the state where the
+    model's longest kernel segment starts (the kernels' own work vector): each run-time stage's function
+    (a linear loop's [A | b], a nonlinear loop's residual) and the final function, each called alone, and
+    the kernels' whole `evaluate` (stages solved, then the final function). CPU microseconds per call."""
+    import acausal as ac
+    from numba import njit
+    from acausal.cli import simulate_kwargs
+    from acausal.simulate import _jit_bdf, _jit_kernels as K
+    run = simulate_kwargs(mod)
+    t_end = run.pop("t_end")
+    bdf = run.get("method", "RK45") == "BDF"
+    kernels = [(_jit_bdf, "bdf_segment")] if bdf else [(K, "segment"), (K, "segment_toggling")]
+    cm = ac.compile_model(mod.model())
+    calls = []
+
+    def spy_of(kernel):
+        names = list(__import__("inspect").signature(kernel.py_func).parameters)
+
+        def spy(*a):
+            calls.append(({n: i for i, n in enumerate(names)},
+                          [x.copy() if isinstance(x, np.ndarray) else x for x in a]))
+            return kernel(*a)
+        return spy
+    saved = [(m, k, getattr(m, k)) for m, k in kernels]
+    for m, k, kernel in saved:
+        setattr(m, k, spy_of(kernel))
+    try:
+        ac.simulate(cm, t_end, **run)
+    finally:
+        for m, k, kernel in saved:
+            setattr(m, k, kernel)
+    if not calls:
+        print(f"{name:24s} no kernel segment ran")
+        return None
+    ix, a = max(calls, key=lambda c: c[1][c[0]["t_bound"]] - c[1][c[0]["t0"]])
+    W = a[ix["W"]].copy()
+    W[0] = a[ix["t0"]]
+    y0 = a[ix["y0"]]
+    W[2:2 + y0.size] = y0
+    fin, st = a[ix["fin"]], a[ix["st"]]
+
+    @njit
+    def one(count, fp, fu, out, W):
+        for _ in range(count):
+            K.call_llvm(fp, out, W, fu)
+
+    @njit
+    def whole(count, t, y, W, fin, st, st_k, st_off, st_slots, buf, out):
+        for _ in range(count):
+            K.evaluate(t, y, W, fin, st, st_k, st_off, st_slots, buf, out)
+
+    def cpu(fn, *args):
+        fn(10, *args)
+        c0 = time.process_time()
+        fn(count, *args)
+        return (time.process_time() - c0) / count * 1e6
+
+    parts = []
+    for s_, stage in zip(st, cm.numeric.stages):
+        buf = np.zeros(int(max(fin[3], 1)))
+        kind = "linear [A | b]" if type(stage).__name__ == "LinearStage" else "Newton residual"
+        parts.append((f"stage {', '.join(stage.names)} ({kind})", cpu(one, int(s_[0]), int(s_[1]), buf, W.copy())))
+    out = np.zeros(int(fin[2]))
+    parts.append((f"final function ({int(fin[2])} outputs)", cpu(one, int(fin[0]), int(fin[1]), out, W.copy())))
+    total = cpu(whole, a[ix["t0"]], y0.copy(), W.copy(), fin, st, a[ix["st_k"]], a[ix["st_off"]], a[ix["st_slots"]],
+                np.zeros(int(max(fin[3], 1))), out)
+    print(f"{name:24s} one evaluation (kernels' evaluate) {total:.3f} us at t = {a[ix['t0']]:.4f} s")
+    for label, us in parts:
+        print(f"    {label:60s} {us:.3f} us")
+    return {"evaluate": total, "parts": parts}
+
+
 def main(argv=None):
     ap = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
     ap.add_argument("--repeat", type=int, default=2)
@@ -328,6 +402,8 @@ def main(argv=None):
     ap.add_argument("--versus", metavar="METHOD", help="only the RUN method against METHOD on the --only models")
     ap.add_argument("--per-step", action="store_true",
                     help="only a kernel step's CPU time on each model's longest segment, with and without guards")
+    ap.add_argument("--eval-parts", action="store_true",
+                    help="only one evaluation split into its stages and final function, per model")
     ap.add_argument("--opt-levels", action="store_true",
                     help="only compile time and evaluation cost at LLVM level 0 and with the default policy")
     args = ap.parse_args(argv)
@@ -349,6 +425,10 @@ def main(argv=None):
     if args.per_step:
         for name, mod in mods:
             per_step(name, mod, max(args.repeat, 5))
+        return 0
+    if args.eval_parts:
+        for name, mod in mods:
+            eval_parts(name, mod)
         return 0
     if args.opt_levels:
         print("LLVM optimisation level: every function at level 0, then the default policy")
