@@ -385,10 +385,55 @@ def eval_parts(name, mod, count=100000):
     parts.append((f"final function ({int(fin[2])} outputs)", cpu(one, int(fin[0]), int(fin[1]), out, W.copy())))
     total = cpu(whole, a[ix["t0"]], y0.copy(), W.copy(), fin, st, a[ix["st_k"]], a[ix["st_off"]], a[ix["st_slots"]],
                 np.zeros(int(max(fin[3], 1))), out)
+    powers = _powers_by_function(mod, [len(s_.slots) for s_ in cm.numeric.stages])
     print(f"{name:24s} one evaluation (kernels' evaluate) {total:.3f} us at t = {a[ix['t0']]:.4f} s")
-    for label, us in parts:
-        print(f"    {label:60s} {us:.3f} us")
-    return {"evaluate": total, "parts": parts}
+    for (label, us), pw in zip(parts, powers):
+        print(f"    {label:60s} {us:.3f} us;  distinct powers with a non-integer exponent (libm pow): "
+              + (", ".join(f"{n} x ^{k}" for k, n in sorted(pw.items(), key=lambda kv: -kv[1])) if pw else "none"))
+    return {"evaluate": total, "parts": parts, "powers": powers}
+
+
+def _powers_by_function(mod, stage_sizes):
+    """For each run-time stage of `mod`'s model (in order) and its final function: {exponent: count} of the
+    distinct powers with a non-integer exponent in the expressions compiled (each a libm `pow` call per
+    evaluation), from a compile without the cache that records what codegen hands to symengine's Lambdify:
+    the hoisted parameter terms, then each stage's [A | b] (k*k + k outputs) or residual (k), then the final
+    function, then the Jacobians."""
+    import importlib
+    import symengine as se
+    import acausal as ac
+    codegen = importlib.import_module("acausal.compiler.codegen")
+    seen, original = [], codegen._lambdify
+
+    def recording(args, exprs, **kw):
+        seen.append(list(exprs))
+        return original(args, exprs, **kw)
+    codegen._lambdify = recording
+    try:
+        ac.compile_model(mod.model(), cache=False)
+    finally:
+        codegen._lambdify = original
+
+    def powers(exprs):
+        count, done, stack = {}, set(), list(exprs)
+        while stack:
+            e = stack.pop()
+            if e in done:
+                continue
+            done.add(e)
+            if isinstance(e, se.Pow) and not e.args[1].is_integer:
+                k = str(e.args[1])
+                count[k] = count.get(k, 0) + 1
+            stack.extend(e.args)
+        return count
+    out, i = [], 0
+    for k in stage_sizes:
+        while i < len(seen) and len(seen[i]) not in (k * k + k, k):
+            i += 1
+        out.append(powers(seen[i]) if i < len(seen) else {})
+        i += 1
+    out.append(powers(seen[i]) if i < len(seen) else {})
+    return out
 
 
 def main(argv=None):
