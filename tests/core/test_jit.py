@@ -122,10 +122,12 @@ def test_long_segment_closed_form(monkeypatch, n_points):
         np.testing.assert_array_equal(b.t, kw["t_eval"])
 
 
-def test_newton_loop_runs_in_the_kernel_as_in_python(monkeypatch):
+@pytest.mark.parametrize("method", ["RK45", "BDF"])
+def test_newton_loop_runs_in_the_kernel_as_in_python(monkeypatch, method):
     """MSL LossyGearDemo1 has a run-time Newton block (the gear's mesh-friction loop, gear.s_a and
     gear.flange_a.tau, with a compiled Jacobian): the kernels iterate it themselves (`_jit_kernels._newton`,
-    the Python stage's iteration and elimination). Same steps, events, modes and states as the Python path."""
+    the Python stage's iteration and elimination); the BDF kernel's Jacobian goes through the loop by the
+    implicit function theorem (`StageJacobian`). Same steps, events, modes and states as the Python path."""
     from acausal.models.msl import lossy_gear_demo1 as mod
     from acausal.cli import simulate_kwargs
     from acausal.compiler.stages import NewtonStage
@@ -134,6 +136,7 @@ def test_newton_loop_runs_in_the_kernel_as_in_python(monkeypatch):
     assert applicability(cm) is None
     kw = simulate_kwargs(mod)
     t_end = kw.pop("t_end")
+    kw["method"] = method
     a, b = _both(monkeypatch, cm, t_end, **kw)
     assert b.stats["segments_python"] == 0 and len(b.events) >= 4
     _same_run(cm, a, b, rtol=1e-9)
