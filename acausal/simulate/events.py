@@ -225,8 +225,15 @@ def _fired_index(sol):
 
 
 def _same(a, b) -> bool:
-    """np.array_equal for two float arrays: same shape and every element equal (NaN differs from itself)."""
-    return a.shape == b.shape and bool((a == b).all())
+    """np.array_equal for two float arrays: same shape and every element equal (NaN differs from itself).
+    A few values are compared as Python floats (numpy's reduction costs microseconds on arrays of a few
+    elements; `tolist` makes new float objects, so a NaN is never identical to itself and compares unequal,
+    as in numpy)."""
+    if a.shape != b.shape:
+        return False
+    if a.ndim == 1 and a.size <= 64:
+        return a.tolist() == b.tolist()
+    return bool((a == b).all())
 
 
 class _Guard:

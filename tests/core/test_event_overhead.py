@@ -458,3 +458,23 @@ def test_output_assembly_equals_the_point_by_point_one(monkeypatch, name):
     for got, want in ((out.t, T), (out.x, X), (out.discrete, D), (out.t_mid, M)):
         assert got.shape == want.shape and np.array_equal(got, want)
     assert out.x.flags["C_CONTIGUOUS"] and out.discrete.flags["C_CONTIGUOUS"]
+
+
+@pytest.mark.parametrize("n", [0, 1, 3, 64, 65, 200])
+def test_same_is_array_equal(n):
+    """`events._same` (Python floats for up to 64 values) is np.array_equal, NaN, -0.0 and inf included."""
+    from acausal.simulate.events import _same
+    rng = np.random.default_rng(n)
+    for _ in range(200):
+        a = rng.normal(size=n)
+        b = a.copy()
+        if n and rng.random() < 0.6:
+            k = rng.integers(n)
+            b[k] = rng.choice([np.nan, np.inf, -np.inf, 0.0, -0.0, np.nextafter(a[k], np.inf)])
+        if n and rng.random() < 0.2:
+            a[rng.integers(n)] = np.nan
+            b = a.copy()                           # NaN in the same place: still not equal
+        if n and rng.random() < 0.1:
+            a[0], b[0] = 0.0, -0.0                 # equal
+        assert _same(a, b) == bool(np.array_equal(a, b))
+    assert not _same(np.zeros(3), np.zeros(4)) and not _same(np.zeros((2, 2)), np.zeros(4))
