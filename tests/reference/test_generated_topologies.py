@@ -775,3 +775,28 @@ def test_redundant_stuck_pair_breaks_away_together(hang_guard):
     with hang_guard(CASE_TIMEOUT):
         outcome, detail = run_case(REDUNDANT_STUCK_PAIR)
     assert outcome == "simulated", detail
+
+
+# Found by the slow random run of session 10 (`-m slow`, test_generated_topologies_large), and rejected by the
+# code of session 9 (commit 5e29a7f) the same way, on the Python path and on the kernels: two lossy gears of
+# ratio 1 between three bodies, the third held to ground by a clutch whose normal force is 1e-115 N (the
+# generated signal's offset), the fourth body joined by a spring. At t = 0.0139 s the clutch chatters between
+# stuck and backward: ChatteringError (52 events within 1e-9 s). Its capacity is round-off, so stuck and
+# sliding at that capacity are the same torque to 1e-115 N*m; the event iteration has no rule that settles
+# it. Not fixed: a strict xfail, so that a fix shows.
+NEAR_ZERO_CAPACITY_BETWEEN_LOSSY_GEARS = {
+    'inertias': [{'J': 1.0, 'w0': 0.0}, {'J': 1.0, 'w0': 0.0}, {'J': 1.0, 'w0': 0.0}, {'J': 1.0, 'w0': 0.5}],
+    'couplings': [{'kind': 'LossyGear', 'ratio': 1.0, 'loss_table': ((0.0, 0.5, 1.0, 0.0, 1.0),)},
+                  {'kind': 'LossyGear', 'ratio': 1.0, 'loss_table': ((0.0, 1.0, 0.5, 0.0, 0.0),)},
+                  {'kind': 'SpringDamper', 'c': 10.0, 'd': 1.0}],
+    'grounds': [{'at': 2, 'kind': 'Clutch', 'fn_max': 1.0, 'mu_pos': ((0.0, 0.5), (50.0, 0.5)),
+                 'signal': {'amplitude': 0.0, 'f': 1.0, 'phase': 0.0, 'offset': 9.92609760343767e-116}}],
+    'torques': [], 'speed': None, 'invalid': None}
+
+
+@pytest.mark.xfail(strict=True, reason="a clutch of round-off capacity between two lossy gears chatters "
+                                       "(ChatteringError at t = 0.0139 s), found in session 10, not fixed")
+def test_near_zero_capacity_between_lossy_gears(hang_guard):
+    with hang_guard(CASE_TIMEOUT):
+        outcome, detail = run_case(NEAR_ZERO_CAPACITY_BETWEEN_LOSSY_GEARS)
+    assert outcome == "simulated", detail
