@@ -794,9 +794,46 @@ NEAR_ZERO_CAPACITY_BETWEEN_LOSSY_GEARS = {
     'torques': [], 'speed': None, 'invalid': None}
 
 
+# Two more found by the same run, failing the same way on session 9's code (5e29a7f, same numbers), both with a
+# ground clutch of zero normal force next to a spring on a slowly turning body (w0 = 2**-9 rad/s): the loss
+# power of one element reaches -5.4e-15 W against the round-off allowance of -2.0e-15 W
+# ('zero_force_ground_clutch_negative_loss'), and the energy balance is off by 1.13e-10 J of a 9.5e-7 J
+# turnover against the 1.05e-10 J allowed ('zero_force_ground_clutch_energy'). Not fixed: strict xfails.
+ROUNDOFF_ENERGY_CASES = {
+    'zero_force_ground_clutch_negative_loss': {
+        'inertias': [{'J': 0.5, 'w0': 0.001953125}, {'J': 1.0, 'w0': 0.0}, {'J': 1.0, 'w0': 0.0}],
+        'couplings': [{'kind': 'Clutch', 'fn_max': 19.0, 'mu_pos': ((0.0, 0.5), (50.0, 0.5)),
+                       'signal': {'amplitude': 0.0, 'f': 1.0, 'phase': 0.0, 'offset': 1.0}},
+                      {'kind': 'SpringDamper', 'c': 10.0, 'd': 0.0}],
+        'grounds': [{'at': 0, 'kind': 'Clutch', 'fn_max': 1.0, 'mu_pos': ((0.0, 0.5), (50.0, 0.5)),
+                     'signal': {'amplitude': 0.0, 'f': 1.0, 'phase': 0.0, 'offset': 0.0}},
+                    {'at': 1, 'kind': 'Clutch', 'fn_max': 2.0, 'mu_pos': ((0.0, 0.5), (50.0, 0.5)),
+                     'signal': {'amplitude': 0.0, 'f': 1.0, 'phase': 0.0, 'offset': 1.0}}],
+        'torques': [{'at': 0, 'A': 0.0, 'B': 1.0, 'f': 2.0}], 'speed': None, 'invalid': None},
+    'zero_force_ground_clutch_energy': {
+        'inertias': [{'J': 0.5, 'w0': 0.001953125}, {'J': 1.0, 'w0': 0.0}, {'J': 1.0, 'w0': 0.0}],
+        'couplings': [{'kind': 'SpringDamper', 'c': 10.0, 'd': 0.0}, {'kind': 'SpringDamper', 'c': 10.0, 'd': 0.0}],
+        'grounds': [{'at': 0, 'kind': 'Clutch', 'fn_max': 70.0, 'mu_pos': ((0.0, 0.5), (50.0, 0.5)),
+                     'signal': {'amplitude': 0.0, 'f': 1.0, 'phase': 0.0, 'offset': 0.5625}},
+                    {'at': 1, 'kind': 'Clutch', 'fn_max': 1.0, 'mu_pos': ((0.0, 0.5), (50.0, 0.5)),
+                     'signal': {'amplitude': 0.0, 'f': 1.0, 'phase': 0.0, 'offset': 0.0}}],
+        'torques': [{'at': 0, 'A': 0.0, 'B': 3.0, 'f': 5.0}], 'speed': None, 'invalid': None},
+}
+
+
 @pytest.mark.xfail(strict=True, reason="a clutch of round-off capacity between two lossy gears chatters "
                                        "(ChatteringError at t = 0.0139 s), found in session 10, not fixed")
 def test_near_zero_capacity_between_lossy_gears(hang_guard):
     with hang_guard(CASE_TIMEOUT):
         outcome, detail = run_case(NEAR_ZERO_CAPACITY_BETWEEN_LOSSY_GEARS)
+    assert outcome == "simulated", detail
+
+
+@pytest.mark.xfail(strict=True, raises=AssertionError,
+                   reason="energy checks missed at round-off scale next to a zero-force clutch, found in "
+                          "session 10, not fixed")
+@pytest.mark.parametrize("name", sorted(ROUNDOFF_ENERGY_CASES))
+def test_zero_force_ground_clutch_energy_roundoff(name, hang_guard):
+    with hang_guard(CASE_TIMEOUT):
+        outcome, detail = run_case(ROUNDOFF_ENERGY_CASES[name])
     assert outcome == "simulated", detail
