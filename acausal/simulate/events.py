@@ -1013,12 +1013,8 @@ class HybridRunner:
         one before can be one, so the rest is compared there. The discrete values are recorded as runs (a
         row of values and how many points hold it) and written out once, at the end."""
         T_out, X_out, D_out, M_out = self._out
-        if not T_out:
-            modes = {}
-            for h in self.hybrid:
-                modes.update(mode_history(h, d[:, None], self.cm.numeric.discrete_names))
-            return RunOutput(np.array([t0]), x[None, :].copy(), d[:, None].copy(), np.array([t0]), self._events,
-                             modes, self._nsteps, self._nseg, True, "ok")
+        if not T_out:                                  # nothing recorded: the start point alone
+            T_out, X_out, D_out, M_out = [np.array([t0])], [x[None, :]], [(d[None, :], (1,))], [np.array([t0])]
         T = np.concatenate(T_out)
         M = np.concatenate(M_out)
         rows = np.concatenate([r for r, _ in D_out], axis=0)              # (runs, discrete values)

@@ -79,12 +79,8 @@ def test_singular_linear_loop_in_a_batch_evaluation_is_a_simulation_error():
     assert "Brake.equations[9]" in exc.value.hint
 
 
-class NoRealRoot(ac.Component):
+class NoRealRoot(ImplicitDamper):
     """A test element whose loop tau**2 + c = k*w has no real solution once k*w < c (c = 1 N**2*m**2)."""
-
-    flange = ac.RotationalFlange(doc="Flange")
-    w = Variable(unit="rad/s", doc="Speed of the flange")
-    tau = Variable(unit="N*m", doc="Torque taken from the flange")
 
     def equations(self):
         return [Eq(self.w, der(self.flange.phi)), Eq(self.flange.tau, self.tau),
