@@ -553,10 +553,21 @@ class NumericModel:
         return xs, us, ps, ds, zs
 
     def prepare(self, W):
-        """Write the parameter-only terms into W (its parameter slots set); once per parameter set."""
+        """Write the parameter-only terms into W (its parameter slots set); once per parameter set. The terms
+        depend on the parameters alone (`compiler.hoist`), so the values of the last few parameter vectors
+        are kept (a run with the parameters of an earlier one reads them back, the same numbers)."""
         if self.pre is not None:
             k = len(self.hoisted_names)
-            W[self.n_slots - k:] = np.asarray(self.pre(W), dtype=float).ravel()
+            _, _, ps, _, _ = self.slices()
+            key = W[ps].tobytes()
+            memo = self.__dict__.setdefault("_prepared", {})
+            vals = memo.get(key)
+            if vals is None:
+                vals = np.asarray(self.pre(W), dtype=float).ravel().copy()
+                if len(memo) >= 8:
+                    memo.clear()
+                memo[key] = vals
+            W[self.n_slots - k:] = vals
         return W
 
     def evaluate(self, W) -> np.ndarray:
@@ -587,5 +598,6 @@ class NumericModel:
     def __getstate__(self):
         d = dict(self.__dict__)
         d["_obs_fun"] = None
+        d.pop("_prepared", None)                # (values of this process's runs)
         return d
 

@@ -108,8 +108,11 @@ def time_event_times(cm, p: np.ndarray, t0: float, t1: float) -> list:
     hold their terms (a model from the cache gives the instants of the model just compiled, bit for bit;
     docs/modes_and_events.md, "Time events"). Memoised per parameter vector and interval."""
     red = cm.runtime
-    specs = [(s.start, s.period, s.offsets) for s in red.time_events]
-    specs += [(a, b, (se.Integer(0),)) for a, b in cm.numeric.time_events]
+    specs = cm._memo.get("time_event_specs")
+    if specs is None:
+        specs = [(s.start, s.period, s.offsets) for s in red.time_events]
+        specs += [(a, b, (se.Integer(0),)) for a, b in cm.numeric.time_events]
+        cm._memo["time_event_specs"] = specs
     if not specs:
         return []
     seen = cm._memo.setdefault("time_event_instants", {})

@@ -327,17 +327,22 @@ class HybridRunner:
         self.chatter_window, self.chatter_count = chatter_window, chatter_count
         self.hybrid = list(cm.runtime.hybrid)
         self.n = cm.numeric.n_states
-        self.guard_offsets = []
-        self._ng = [len(h.guard_expressions()) for h in self.hybrid]     # guards and probes per component
-        k = 0
-        for ng in self._ng:
-            self.guard_offsets.append(k)
-            k += ng
-        self.n_guards = k
         num = cm.numeric
         self.n_rel = num.n_relations
+        layout = cm._memo.get("runner_layout")
+        if layout is None:
+            ngs = [len(h.guard_expressions()) for h in self.hybrid]     # guards and probes per component
+            offsets = [sum(ngs[:i]) for i in range(len(ngs))]
+            rel_slots = list(range(len(num.discrete_names) - self.n_rel, len(num.discrete_names)))
+            nom = np.asarray(cm.runtime.state_nominal, dtype=float)
+            layout = cm._memo["runner_layout"] = (
+                tuple(ngs), tuple(offsets), sum(ngs), tuple(rel_slots),
+                [list(num.discrete_names).index(h.mode_var) for h in self.hybrid],
+                all(isinstance(s_, LinearStage) for s_ in num.stages), np.where(nom > 0, nom, 1.0))
+        ngs, offsets, self.n_guards, rel_slots, mode_k, direct, scale = layout
+        self._ng, self.guard_offsets = list(ngs), list(offsets)
         self.rel_offset = self.n + num.n_guards                     # in the full output vector
-        self.rel_slots = list(range(len(num.discrete_names) - self.n_rel, len(num.discrete_names)))
+        self.rel_slots = list(rel_slots)
         self._rel_slots = np.asarray(self.rel_slots, dtype=np.intp)
         self._gscale = np.zeros(self.n_rel)        # largest |guard| seen, per relation (its round-off scale)
         self.progress = progress
@@ -345,10 +350,9 @@ class HybridRunner:
         self.solver_nlu = 0
         self._has_time_conditions = bool(cm.numeric.time_events or cm.runtime.time_events)
         self._settled = None             # the event iteration's last evaluation, where it is still valid
-        self._mode_k = [list(num.discrete_names).index(h.mode_var) for h in self.hybrid]
-        self._direct_stages = all(isinstance(s_, LinearStage) for s_ in num.stages)
-        nom = np.asarray(cm.runtime.state_nominal, dtype=float)
-        self.scale = np.where(nom > 0, nom, 1.0)
+        self._mode_k = list(mode_k)
+        self._direct_stages = direct
+        self.scale = scale                          # (read only)
 
     # -- discrete state --------------------------------------------------------------------------------
     def _relations(self, full, d, skip=None):
@@ -358,6 +362,8 @@ class HybridRunner:
         new = d.copy()
         slots = self._rel_slots
         g = full[self.rel_offset:self.rel_offset + self.n_rel]
+        if self.n_rel <= 16:
+            return self._relations_few(g, d, new, skip, num)
         a = np.abs(g)
         scale = np.asarray(self._gscale, dtype=float)
         grown = np.where(a > scale, a, scale)          # max(scale, |g|) as Python's max takes it (NaN: scale)
@@ -369,6 +375,32 @@ class HybridRunner:
         if skip is not None:
             vals[skip] = d[slots[skip]]
         new[slots] = vals
+        return new
+
+    def _relations_few(self, g, d, new, skip, num):
+        """`_relations` in Python floats, for the few relations most models have (numpy's elementwise calls
+        cost microseconds each on arrays of a few elements): the same comparisons, element by element, as
+        `modes.relation_value` makes them and the array path makes them (NaN included)."""
+        g = g.tolist()
+        scale = self._gscale.tolist() if isinstance(self._gscale, np.ndarray) else list(self._gscale)
+        grown = [a if a > s_ else s_ for a, s_ in zip(map(abs, g), scale)]      # NaN: the old scale
+        if skip is not None:
+            grown[skip] = scale[skip]
+        self._gscale = np.array(grown)
+        slots = self.rel_slots
+        init = self._init
+        strict = num.relation_strict if init else None
+        for i, (gi, si) in enumerate(zip(g, grown)):
+            cur = float(d[slots[i]])
+            if i == skip:
+                v = cur
+            elif init:
+                v = 1.0 if gi < 0 else 0.0 if gi > 0 else (0.0 if strict[i] else 1.0)
+            elif abs(gi) <= 1e-12 * si:
+                v = cur
+            else:
+                v = 1.0 if gi < 0 else 0.0 if gi > 0 else cur
+            new[slots[i]] = v
         return new
 
     def _decide(self, t, x, d, initial: bool, fired=None):
@@ -459,6 +491,10 @@ class HybridRunner:
         visited = {}                     # combination -> solves (True), fails (False), offered as "candidate"
         fresh = {d.tobytes()} if initial else set()     # the default start modes: nobody decided on them
         forced = set()                   # components moved off a combination that does not solve
+        # a component that kept its mode in an iteration keeps it again when it is asked the same question:
+        # the same mode, guard and probe values, fired guard and start flag (`decide` and the component's
+        # own decide() are functions of these), so it is not asked again; component -> that question
+        kept = {}
         for it in range(MAX_ITER):
             d, full, switched = self._solvable(t, x, d, visited, names, fresh)
             changes.extend(switched)
@@ -473,7 +509,16 @@ class HybridRunner:
                 back = hi in moved and d[k] == d_start[k]
                 f = fired[1] if (fired is not None and fired[0] == hi and not back) else None
                 init = initial and h.component not in forced       # its start mode was not solvable
-                for event, reinit in decide(h, t, vals, d, new_d, init, names, f, first=it == 0, k=k):
+                # (`first` matters only for a fired guard's self-transition)
+                question = (d[k], vals.tobytes(), f, init, it == 0 if f is not None else None)
+                if kept.get(hi) == question:
+                    continue
+                decided = decide(h, t, vals, d, new_d, init, names, f, first=it == 0, k=k)
+                if not decided:
+                    kept[hi] = question
+                    continue
+                kept.pop(hi, None)
+                for event, reinit in decided:
                     changes.append(event)
                     reinits.update(reinit)
                     if event.from_mode != event.to_mode:

@@ -58,14 +58,25 @@ def gauss_newton(g, x, goal, *, max_iter: int, tol: float, weights=None, step_to
     is that of g over k + 1 columns, k the number of states with nonzero weight). `step_tol` ends the
     iteration when the step is negligible. `accept(r)`, if given, is asked about the residual at the start
     point (from the first iteration's evaluation, so it costs no evaluation of its own): if it says yes, `x`
-    is returned unchanged."""
+    is returned unchanged.
+
+    The few-unknown solves of initial values cost microseconds of numpy overhead per operation, so the
+    iteration keeps its index arrays and skips the products with weights of one (exact either way)."""
     x = np.array(x, dtype=float)
     n = len(x)
-    w = np.ones(n) if weights is None else np.asarray(weights, dtype=float)
-    move = np.flatnonzero(w)
+    if weights is None:
+        move = np.arange(n)
+        w_move = None                           # every weight one: the products would be exact copies
+    else:
+        w = np.asarray(weights, dtype=float)
+        move = np.flatnonzero(w)
+        w_move = w[move]
+        if (w_move == 1.0).all():
+            w_move = None
     k = len(move)
     scale = 1.0 + np.abs(goal)
     cols = np.arange(1, k + 1)
+    step = np.zeros(n)
     for it in range(max_iter):
         h = 1e-7 * (1.0 + np.abs(x[move]))
         X = np.repeat(x[:, None], k + 1, axis=1)
@@ -78,10 +89,12 @@ def gauss_newton(g, x, goal, *, max_iter: int, tol: float, weights=None, step_to
             break
         if not k:
             break
-        J = (G[:, 1:] - r[:, None]) / h[None, :]
-        step_s, *_ = np.linalg.lstsq(J * w[move][None, :], -r, rcond=None)
-        step = np.zeros(n)
-        step[move] = w[move] * step_s
+        J = (G[:, 1:] - r[:, None]) / h
+        if w_move is None:
+            step_s = np.linalg.lstsq(J, -r, rcond=None)[0]
+        else:
+            step_s = w_move * np.linalg.lstsq(J * w_move, -r, rcond=None)[0]
+        step[move] = step_s
         x = x + step
         if step_tol is not None and _within(step, step_tol, 1.0 + np.abs(x)):
             break
@@ -248,23 +261,36 @@ def initial_state(cm, ev, x0: dict | None, t0: float) -> np.ndarray:
     for k, v in direct.items():
         x[index[k]] = v
     goal = np.array([targets[n] for n in names])
+    goal_col = goal[:, None]
     scale = 1.0 + np.abs(goal)
     t_cols, tm_cols = {}, {}
+    # without run-time blocks W at a point is fixed apart from the free states: one work matrix per column
+    # count, copied and its free-state rows set (the same values work_matrix gives, at less cost)
+    bases = None if num.z_names else {}
+    free_rows = np.arange(num.n_slots)[ev.xs][free] if bases is not None else None
 
     seen = {}                       # residuals at the points already evaluated (column 0 of each call)
 
     def g(xf_cols):
         c = xf_cols.shape[1]
-        X = np.repeat(x[:, None], c, axis=1)
-        X[free] = xf_cols
-        if c not in t_cols:
-            t_cols[c], tm_cols[c] = np.full(c, t0), np.full(c, ev.W[1])
-        Wm = ev.work_matrix(t_cols[c], X.T, None, tm_cols[c])
+        if bases is not None:
+            base = bases.get(c)
+            if base is None:
+                base = bases[c] = ev.work_matrix(np.full(c, t0), np.repeat(x[None, :], c, axis=0), None,
+                                                 np.full(c, ev.W[1]))
+            Wm = base.copy()
+            Wm[free_rows] = xf_cols
+        else:
+            X = np.repeat(x[:, None], c, axis=1)
+            X[free] = xf_cols
+            if c not in t_cols:
+                t_cols[c], tm_cols[c] = np.full(c, t0), np.full(c, ev.W[1])
+            Wm = ev.work_matrix(t_cols[c], X.T, None, tm_cols[c])
         o = obs(Wm, blocks_fn(ev, Wm))
         G = np.empty((len(names), c))
         for i, n in enumerate(names):
             G[i] = o[n]                           # a value that does not depend on the states: broadcast
-        G -= goal[:, None]
+        G -= goal_col
         if len(seen) > 8:
             seen.clear()
         seen[xf_cols[:, 0].tobytes()] = G[:, 0].copy()
@@ -292,15 +318,19 @@ def initial_state(cm, ev, x0: dict | None, t0: float) -> np.ndarray:
             xf = gauss_newton(g, xf, goal, max_iter=30, tol=1e-12, weights=np.ones(len(free)),
                               step_tol=1e-14, accept=lambda r: _within(r, 1e-8, scale))
         # least-squares round-off: a state the solve moved by a negligible amount keeps its start value
+        # (in Python floats: the same comparisons, for the few states a solve has)
         x_start = x[free]
-        tiny = np.abs(xf - x_start) <= 1e-10 * max(1.0, float(np.max(np.abs(xf))))
-        if tiny.any() and not np.array_equal(xf[tiny], x_start[tiny]):
-            trial = np.where(tiny, x_start, xf)
+        a, b = xf.tolist(), x_start.tolist()
+        band = 1e-10 * max(1.0, float(np.max(np.abs(xf))))
+        tiny = [abs(u - v) <= band for u, v in zip(a, b)]
+        if any(t_ and u != v for t_, u, v in zip(tiny, a, b)):
+            trial = np.array([v if t_ else u for t_, u, v in zip(tiny, a, b)])
             if met(trial, 1e-8):
                 xf = trial
     r = residual(xf) if len(xf) else g(np.zeros((0, 1)))[:, 0]
-    bad = [f"{n} = {goal[i]:g} (reached {goal[i] + r[i]:g})" for i, n in enumerate(names)
-           if abs(r[i]) > 1e-8 * (1.0 + abs(goal[i]))]
+    rl, gl = r.tolist(), goal.tolist()
+    bad = [f"{n} = {gl[i]:g} (reached {gl[i] + rl[i]:g})" for i, n in enumerate(names)
+           if abs(rl[i]) > 1e-8 * (1.0 + abs(gl[i]))]
     if bad:
         raise ModelError(f"Conflicting initial values for model '{cm.name}': the states cannot satisfy",
                          problems=bad + [f"given state values: {', '.join(direct) or 'none'}"],

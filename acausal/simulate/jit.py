@@ -215,13 +215,14 @@ _NO_OUTPUT = np.zeros(0)
 
 
 def _capacity(t0, t1, max_step) -> int:
-    """Output rows a kernel call starts with when it records every step: enough for a segment the step limit
-    alone would cut into that many steps (a kernel whose rows run out returns, and is called again with twice
-    as many), at least 512, at most 65536."""
+    """Output rows a kernel call starts with when it records every step: twice the steps the step limit alone
+    would cut the segment into (accuracy often makes steps shorter than the limit for part of the way; a
+    kernel whose rows run out returns, and is called again with twice as many), at least 512, at most
+    65536."""
     span = abs(float(t1) - float(t0))
     if not (max_step > 0 and np.isfinite(max_step)) or span == 0.0:
         return 512
-    return int(min(max(512.0, 1.25 * span / float(max_step) + 2.0), 65536.0))
+    return int(min(max(512.0, 2.0 * span / float(max_step) + 2.0), 65536.0))
 
 
 class JitSegments:

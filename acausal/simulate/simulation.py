@@ -41,7 +41,10 @@ def _check_solver_options(cm, t0, t1, method, rtol, atol, max_step, t_eval, n_po
             problems.append(f"method {method!r} is not one of {', '.join(_METHODS)} (did you mean {close[0]!r}?)")
     elif not (isinstance(method, type) and issubclass(method, OdeSolver)):
         problems.append(f"method must be a solve_ivp method name or an OdeSolver class, not {method!r}")
-    r = np.asarray(rtol, dtype=float) if np.ndim(rtol) == 0 else None
+    if isinstance(rtol, float):               # (the usual case, without numpy's conversions)
+        r = rtol
+    else:
+        r = np.asarray(rtol, dtype=float) if np.ndim(rtol) == 0 else None
     if r is None or not np.isfinite(r) or r <= 0:
         problems.append(f"rtol = {rtol!r} must be a positive number")
     n = cm.numeric.n_states
