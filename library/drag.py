@@ -156,6 +156,10 @@ DEFAULT_OIL = Oil(nu_1=32e-6, T_1=313.15, nu_2=6.5e-6, T_2=373.15, rho_ref=850.0
 
 #: PLACEHOLDER sump temperature [K] of a warm transmission (80 degC, INFERRED).
 DEFAULT_T_OIL = 353.15
+#: The oil temperatures [K] an element accepts: -40 degC (a cold start) to 160 degC. The Walther law is fitted
+#: through two viscosities and extrapolated; below -40 degC it climbs past 1e4 mm**2/s towards values no
+#: transmission fluid has (1e34 mm**2/s at 120 K, the number a temperature given in degC would be read as).
+T_OIL_MIN, T_OIL_MAX = 233.15, 433.15
 
 
 # -- the shared part of every drag element ---------------------------------------------------------------
@@ -286,8 +290,9 @@ class PartialDragLaw(Component):
 class PartialDrag(PartialDragLaw):
     """A drag law in oil: the oil parameters come from an `Oil` record (`oil=`), at the temperature T_oil."""
 
-    T_oil = Parameter(unit="K", doc="Oil temperature (run-time parameter; PLACEHOLDER default 80 degC)",
-                      default=DEFAULT_T_OIL, min=0.0, min_exclusive=True)
+    T_oil = Parameter(unit="K", doc="Oil temperature in kelvin, -40..160 degC (run-time parameter; PLACEHOLDER "
+                                    "default 80 degC = 353.15 K)",
+                      default=DEFAULT_T_OIL, min=T_OIL_MIN, max=T_OIL_MAX)
     oil_A = Parameter(unit="1", doc="Walther constant A of the oil (set by oil=Oil(...))",
                       default=DEFAULT_OIL.walther_A)
     oil_B = Parameter(unit="1", doc="Walther constant B of the oil (set by oil=Oil(...))",

@@ -80,12 +80,13 @@ class Parameter(Declaration):
             return f"is {value!r}, not a number"
         if math.isnan(v):
             return "is NaN"
+        unit = "" if self.unit in ("1", "") else f" {self.unit}"
         if self.min is not None and (v < self.min or (self.min_exclusive and v == self.min)):
             op = ">" if self.min_exclusive else ">="
-            return f"= {v:g} violates {self.name} {op} {self.min:g}"
+            return f"= {v:g}{unit} violates {self.name} {op} {self.min:g}{unit}"
         if self.max is not None and (v > self.max or (self.max_exclusive and v == self.max)):
             op = "<" if self.max_exclusive else "<="
-            return f"= {v:g} violates {self.name} {op} {self.max:g}"
+            return f"= {v:g}{unit} violates {self.name} {op} {self.max:g}{unit}"
         return None
 
 

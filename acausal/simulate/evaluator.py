@@ -39,7 +39,9 @@ def parameter_vector(cm, params: dict | None) -> np.ndarray:
                 problems.append(f"{k} is not a parameter of model '{cm.name}'"
                                 + (f" (did you mean {', '.join(close)}?)" if close else ""))
         if problems:
-            raise ParameterError(f"Invalid params for model '{cm.name}'", problems=problems)
+            raise ParameterError(f"Invalid params for model '{cm.name}'", problems=problems,
+                                 hint="values are in the declared SI units (temperatures in K, speeds in rad/s, "
+                                      "pressures in Pa); the bounds are the component's")
     return values
 
 

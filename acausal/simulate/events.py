@@ -224,6 +224,9 @@ def _fired_index(sol):
     return k
 
 
+_Questions = dict        # the event iteration's memo of the questions components answered "no change" to
+
+
 def _same(a, b) -> bool:
     """np.array_equal for two float arrays: same shape and every element equal (NaN differs from itself).
     A few values are compared as Python floats (numpy's reduction costs microseconds on arrays of a few
@@ -494,7 +497,7 @@ class HybridRunner:
         # a component that kept its mode in an iteration keeps it again when it is asked the same question:
         # the same mode, guard and probe values, fired guard and start flag (`decide` and the component's
         # own decide() are functions of these), so it is not asked again; component -> that question
-        kept = {}
+        kept = _Questions()
         for it in range(MAX_ITER):
             d, full, switched = self._solvable(t, x, d, visited, names, fresh)
             changes.extend(switched)

@@ -478,3 +478,110 @@ def test_same_is_array_equal(n):
             a[0], b[0] = 0.0, -0.0                 # equal
         assert _same(a, b) == bool(np.array_equal(a, b))
     assert not _same(np.zeros(3), np.zeros(4)) and not _same(np.zeros((2, 2)), np.zeros(4))
+
+
+# -- session 11: relations in Python floats, decisions not asked twice, parameter terms kept -----------------
+
+def _relations_array_path(runner, full, d, skip):
+    """`HybridRunner._relations` as it was written on arrays (every number of relations)."""
+    from acausal.simulate.modes import relation_values as values
+    num = runner.ev.num
+    new = d.copy()
+    slots = runner._rel_slots
+    g = full[runner.rel_offset:runner.rel_offset + runner.n_rel]
+    a = np.abs(g)
+    scale = np.asarray(runner._gscale, dtype=float)
+    grown = np.where(a > scale, a, scale)
+    if skip is not None:
+        grown[skip] = scale[skip]
+    strict = num.relation_strict if runner._init else False
+    vals = values(g, d[slots], strict, initial=runner._init, scale=grown)
+    if skip is not None:
+        vals[skip] = d[slots[skip]]
+    new[slots] = vals
+    return new, grown
+
+
+def test_few_relations_in_python_floats_equal_the_array_path():
+    """`_relations_few` (up to 16 relations) gives the array path's values and scales, bit for bit, for guards
+    of either sign, round-off size, zeros of both signs, inf and NaN, at the start and away from it, with and
+    without a relation skipped."""
+    cm, t_end, opts = _bundled("synchroniser_actuation")     # two relations on the piston's end stops
+    from acausal.simulate.evaluator import RhsEvaluator, parameter_vector
+    num = cm.numeric
+    assert num.n_relations == 2
+    d0 = np.concatenate([np.array(cm.runtime.discrete_start, dtype=float), np.zeros(num.n_relations)])
+    ev = RhsEvaluator(cm, parameter_vector(cm, None), {}, d0)
+    runner = HybridRunner(cm, ev, parameter_vector(cm, None), method="BDF", rtol=1e-6, atol=1e-8, max_step=1.0,
+                          t_eval=None, max_events=10, chatter_window=1e-9, chatter_count=50)
+    rng = np.random.default_rng(11)
+    picks = [-1.0, -1e-13, -5e-324, -0.0, 0.0, 5e-324, 1e-13, 1.0, 3.5e5, np.inf, -np.inf, np.nan]
+    n_full = num.n_states + num.n_guards + num.n_relations
+    for _ in range(400):
+        full = rng.normal(size=n_full)
+        full[runner.rel_offset:] = rng.choice(picks, size=num.n_relations)
+        d = d0.copy()
+        d[runner._rel_slots] = rng.choice([0.0, 1.0], size=num.n_relations)
+        runner._init = bool(rng.random() < 0.3)
+        scale0 = rng.choice([0.0, 1.0, 1e3, np.inf], size=num.n_relations)
+        skip = None if rng.random() < 0.5 else int(rng.integers(num.n_relations))
+        runner._gscale = scale0.copy()
+        want, want_scale = _relations_array_path(runner, full, d, skip)
+        runner._gscale = scale0.copy()
+        got = runner._relations(full, d, skip)
+        assert got.tobytes() == want.tobytes()
+        assert np.asarray(runner._gscale).tobytes() == want_scale.tobytes()
+
+
+def test_a_component_is_not_asked_the_same_question_twice_and_nothing_changes(monkeypatch):
+    """In an event iteration a component that kept its mode is not asked again when its mode, guards,
+    probes and flags are the same; the run is bit-identical to one where every component is asked at every
+    iteration, with fewer calls of `modes.decide`."""
+    cm, t_end, opts = _bundled("synchroniser_actuation")
+    calls = {"n": 0}
+    real = events_mod.decide
+
+    def counted(*a, **k):
+        calls["n"] += 1
+        return real(*a, **k)
+    monkeypatch.setattr(events_mod, "decide", counted)
+    fewer = ac.simulate(cm, t_end, **opts)
+    n_fewer = calls["n"]
+
+    class Forgetful(dict):                 # the iteration's memo of questions, holding none
+        def get(self, key, default=None):
+            return default
+    monkeypatch.setattr(events_mod, "_Questions", Forgetful)
+    calls["n"] = 0
+    every = ac.simulate(cm, t_end, **opts)
+    n_every = calls["n"]
+    assert np.array_equal(fewer.t, every.t)
+    for s in cm.state_names:
+        assert np.array_equal(fewer[s], every[s])
+    assert [str(e) for e in fewer.events] == [str(e) for e in every.events]
+    assert fewer.modes.keys() == every.modes.keys()
+    assert all(np.array_equal(fewer.modes[k], every.modes[k]) for k in fewer.modes)
+    assert n_fewer < n_every
+
+
+def test_parameter_terms_follow_the_parameters():
+    """The parameter-only terms kept per parameter vector (`NumericModel.prepare`): runs with parameters
+    A, B, A give A's, B's and A's results, B's bit for bit those of a model that never ran with A."""
+    mod = importlib.import_module("acausal.models.dct_shift")
+    opts = simulate_kwargs(mod)
+    opts.pop("t_end")
+    t_end = 0.3
+    cm = ac.compile_model(mod.model())
+    name = "drag_brg_input_odd_1.T_oil"              # the oil temperature: in the hoisted viscosity terms
+    assert name in cm.numeric.param_names and cm.numeric.hoisted_names
+    hot = {name: 393.15}                             # 120 degC
+    ra1 = ac.simulate(cm, t_end, **opts)
+    rb = ac.simulate(cm, t_end, params=hot, **opts)
+    ra2 = ac.simulate(cm, t_end, **opts)
+    other = ac.compile_model(mod.model(), cache=False)
+    fresh_b = ac.simulate(other, t_end, params=hot, **opts)
+    for s in cm.state_names:
+        assert np.array_equal(ra1[s], ra2[s])
+        assert np.array_equal(rb[s], fresh_b[s])
+    # the temperature changes the drag, so B is another run
+    assert not all(np.array_equal(ra1[s], rb[s]) for s in cm.state_names)

@@ -377,3 +377,20 @@ def test_parameter_errors_name_component_and_parameter():
         Oil(nu_1=6e-6, T_1=313.15, nu_2=30e-6, T_2=373.15, rho_ref=850.0)
     with pytest.raises(ModelError, match="no parameter"):
         BearingDrag("b").torque(1.0, T_wrong=3.0)
+
+
+@pytest.mark.parametrize("T_oil", [120.0, 20.0, 233.0, 434.0])
+def test_an_oil_temperature_outside_the_fitted_range_is_refused_with_its_unit(T_oil):
+    """T_oil in degC (120, 20) or outside -40..160 degC is refused when the element is made and when it is
+    given at run time: the Walther law extrapolated to 120 K gives 1e34 mm**2/s, a run that does not end."""
+    with pytest.raises(ParameterError, match=rf"b\.T_oil = {T_oil:g} K violates T_oil"):
+        BearingDrag("b", T_oil=T_oil)
+    m = ac.Model("oil")
+    j = m.add(Inertia("j", J=0.01))
+    b = m.add(BearingDrag("b"))
+    m.connect(j.flange_a, b.flange)
+    cm = ac.compile_model(m, cache=False)
+    with pytest.raises(ParameterError, match=rf"b\.T_oil = {T_oil:g} K violates(.|\n)*Hint: .*temperatures in K"):
+        ac.simulate(cm, t_end=0.01, params={"b.T_oil": T_oil})
+    for edge in (233.15, 433.15):                   # the range's ends are accepted
+        ac.simulate(cm, t_end=0.01, params={"b.T_oil": edge})

@@ -640,10 +640,10 @@ def compile_one(component, name="bad"):
 
 
 @pytest.mark.parametrize("make, where", [
-    (lambda: Inertia("j", J=-1.0), r"j\.J = -1 violates J >= 0"),
+    (lambda: Inertia("j", J=-1.0), r"j\.J = -1 kg\*m\*\*2 violates J >= 0 kg\*m\*\*2"),
     (lambda: Spring("s", c=-5.0), r"s\.c"),
-    (lambda: ElastoBacklash("bl", c=1e3, d=1.0, b=-0.1), r"bl\.b = -0\.1 violates b >= 0"),
-    (lambda: ElastoBacklash("bl", c=0.0, d=1.0, b=0.1), r"bl\.c = 0 violates c > 0"),
+    (lambda: ElastoBacklash("bl", c=1e3, d=1.0, b=-0.1), r"bl\.b = -0\.1 rad violates b >= 0 rad"),
+    (lambda: ElastoBacklash("bl", c=0.0, d=1.0, b=0.1), r"bl\.c = 0 N\*m/rad violates c > 0 N\*m/rad"),
     (lambda: BacklashGear("bg", ratio=2.0, c=1e3, d=1.0, b=-0.1), r"bg\.b"),
     (lambda: IdealPlanetary("pg", ratio=0.0), r"pg\.ratio"),
     (lambda: DualMassFlywheel("dmf", **{**DMF, "c2": -1.0}), r"dmf\.c2"),

@@ -382,8 +382,8 @@ def compile_one(component):
 
 
 @pytest.mark.parametrize("make, where", [
-    (lambda: Mass("m", m=-1.0), r"m\.m = -1 violates m >= 0"),
-    (lambda: Spring("s", c=-5.0), r"s\.c = -5 violates c >= 0"),
+    (lambda: Mass("m", m=-1.0), r"m\.m = -1 kg violates m >= 0 kg"),
+    (lambda: Spring("s", c=-5.0), r"s\.c = -5 N/m violates c >= 0 N/m"),
     (lambda: Damper("dp", d=-1.0), r"dp\.d"),
     (lambda: ElastoGap("g", c=1e3, d=1.0, n=0.5), r"g\.n = 0\.5 violates n >= 1"),
     (lambda: Stop("st", s_min=0.0, s_max=1.0, c=-1.0, d=0.0), r"st\.c"),
