@@ -26,7 +26,7 @@ from numba.extending import intrinsic
 
 from .crossings import REFINE_DEPTH
 # the Dormand-Prince tableau, dense-output matrix and step-control constants of the Python segments
-from .segment import _EXPONENT as EXPONENT, A, B, C, E, MAX_FACTOR, MIN_FACTOR, P, SAFETY
+from .segment import _EXPONENT as EXPONENT, A, B, C, E, MAX_FACTOR, MIN_FACTOR, P, SAFETY, STALL_STEPS
 
 EPS = float(np.finfo(float).eps)
 GRID = 1 << REFINE_DEPTH          # inner samples lie on the dyadic points of the step, at most GRID - 1 of them
@@ -405,8 +405,9 @@ def segment(W, fin, st, st_k, st_off, st_slots, y0, t0, t_bound, rtol, atol, max
     starting at index teval_i); y_end: the state reached; t_hit[0]: the crossing instant, t_hit[1]: incremented
     by the number of inner guard samples. Returns
     (status, n_out, t reached, next |h|, rhs calls, steps, guard index that fired or -1, teval_i).
-    Status: REACHED, EVENT, TOO_SMALL (step size underflow), FULL (T_out is full: call again from the state
-    reached with h_in = the returned |h|), UNSOLVED (a stage's matrix was singular: nothing is trusted)."""
+    Status: REACHED, EVENT, TOO_SMALL (step size underflow), FULL (T_out is full, or with `teval` STALL_STEPS
+    steps were taken: call again from the state reached with h_in = the returned |h|), UNSOLVED (a stage's
+    matrix was singular: nothing is trusted)."""
     n = y0.size
     m = gk.size
     out = np.empty(fin[2])
@@ -464,8 +465,8 @@ def segment(W, fin, st, st_k, st_off, st_slots, y0, t0, t_bound, rtol, atol, max
     cap = T_out.size
     use_teval = teval.size > 0
     while status == 99:
-        if not use_teval and n_out >= cap:
-            status = FULL
+        if (n_out >= cap) if not use_teval else (nsteps >= STALL_STEPS):
+            status = FULL               # (with teval: the caller checks that the segment is not stalled)
             break
         min_step = 10 * abs(np.nextafter(t, np.inf) - t)
         if h_abs > max_step:

@@ -23,7 +23,7 @@ from .initial import gauss_newton, observed_subset
 from .jit import JitSegments
 from .modes import active_guards, decide, keeps, mode_history, relation_values, rest_candidate
 from .results import Event
-from .segment import SegmentResult
+from .segment import STALL_STEPS, SegmentResult, stalled
 
 MAX_ITER = 20          # event iterations at one instant
 BLOWUP = 1e12          # |state| / nominal beyond which a run is declared to blow up
@@ -112,6 +112,8 @@ def integrate(fun, t_span, y0, *, method, rtol, atol, max_step, events, t_eval, 
     t_events = [[] for _ in events]
     y_events = [[] for _ in events]
     status, message = None, None
+    n_steps = 0
+    name = getattr(solver_cls, "__name__", str(method))
     while status is None:
         message = solver.step()
         if solver.status == "finished":
@@ -119,6 +121,12 @@ def integrate(fun, t_span, y0, *, method, rtol, atol, max_step, events, t_eval, 
         elif solver.status == "failed":
             status = -1
             break
+        n_steps += 1
+        if n_steps % STALL_STEPS == 0:
+            why = stalled(n_steps, t0, solver.t, tf, name, max_step)
+            if why:
+                status, message = -1, why
+                break
         t_old, t, y = solver.t_old, solver.t, solver.y
         sol = None
         for e in others:

@@ -32,7 +32,7 @@ from ..compiler.backends import compiled_function
 from ..compiler.jacobian import StageJacobian
 from ..compiler.stages import LinearStage
 from .memo import ProcessLocal as _ProcessLocal
-from .segment import SegmentResult, solve_segment
+from .segment import SegmentResult, solve_segment, stalled
 
 _KERNELS = None
 _BDF_KERNELS = None
@@ -260,6 +260,7 @@ class JitSegments:
             return self._python(fun, t_span, y0, method, rtol, atol, max_step, events, t_eval, sample_guards,
                                 options)
         toggle = getattr(events, "toggle", None) if arrays is not None else None
+        self._stall = None                       # why a segment was given up as stalled (`segment.stalled`)
         if bdf:
             got = self._bdf_kernel(t_span, y0, rtol, atol, max_step, guards, t_eval)
         else:
@@ -284,7 +285,7 @@ class JitSegments:
             y_events[k] = np.array([y_hit])
         message = {0: "The solver successfully reached the end of the integration interval.",
                    1: "A termination event occurred.",
-                   -1: "Required step size is less than spacing between numbers."}[status]
+                   -1: self._stall or "Required step size is less than spacing between numbers."}[status]
         res = SegmentResult(T, Y, t_events, y_events, status, message, nfev)
         res.fired_index = k                      # the event function that ended the segment (None: none)
         if bdf:
@@ -359,6 +360,10 @@ class JitSegments:
                 float(max_step), jac, sj, jrows, jcols, jgroup, n_groups, S, D, J, M, piv, nz, cnt, C,
                 gk, gv0, gz, gdir, g_old, te, te_i, T, Y, n_out, y_end, t_hit)
             if status == K.FULL:
+                self._stall = stalled(int(C[K.C_STEPS]), t0, t, t1, "BDF", max_step)
+                if self._stall:
+                    status = K.TOO_SMALL
+                    break
                 T = np.concatenate([T, np.empty(T.size)])
                 Y = np.concatenate([Y, np.empty(Y.shape)])
                 continue
@@ -412,8 +417,13 @@ class JitSegments:
             nfev += f
             nsteps += s
             if status == K.FULL:
-                T = np.concatenate([T, np.empty(T.size)])
-                Y = np.concatenate([Y, np.empty(Y.shape)])
+                self._stall = stalled(nsteps, t0, t, t1, "RK45", max_step)
+                if self._stall:
+                    status = K.TOO_SMALL
+                    break
+                if not te.size:
+                    T = np.concatenate([T, np.empty(T.size)])
+                    Y = np.concatenate([Y, np.empty(Y.shape)])
                 y = y_end.copy()
                 continue
             break

@@ -26,6 +26,27 @@ from scipy.optimize import brentq
 from .crossings import first_crossing, guard_vector
 
 _EPS = np.finfo(float).eps
+
+#: A segment is given up as stalled when, after STALL_STEPS steps, the rate it advances at would need more than
+#: STALL_PROJECTED steps to reach its end: an explicit method held at its stability limit by a stiff model (a
+#: damper of 1e30 N*m*s/rad takes steps of ~1e-30 s) would otherwise run, and fill memory, for ever.
+STALL_STEPS = 100_000
+STALL_PROJECTED = 1e9
+
+
+def stalled(steps: int, t0: float, t: float, t1: float, method: str = "RK45",
+            max_step: float = math.inf) -> str | None:
+    """The failure message of a segment from t0 that has taken `steps` steps to reach t on its way to t1, or
+    None while the projected number of steps stays below STALL_PROJECTED or the steps are as long as the
+    caller's max_step allows (a run asked for with max_step = 1e-12 s is not stalled)."""
+    if steps < STALL_STEPS:
+        return None
+    done = t - t0
+    projected = steps * (t1 - t0) / done if done > 0 else math.inf
+    if projected <= STALL_PROJECTED or done >= 0.5 * max_step * steps:
+        return None
+    return (f"{method} took {steps} steps of {done / steps:.3g} s on average from t = {t0:.9g} s to {t:.9g} s; at "
+            f"that rate reaching t = {t1:.9g} s needs {projected:.3g} steps")
 SAFETY, MIN_FACTOR, MAX_FACTOR = 0.9, 0.2, 10.0
 _EXPONENT = -1.0 / 5.0                     # -1 / (error estimator order + 1)
 
@@ -184,6 +205,7 @@ def solve_segment(fun, t_span, y0, method="RK45", *, rtol=1e-3, atol=1e-6, max_s
     status, message = None, ""
     if t == t_bound:
         status = 0
+    n_steps, t_start = 0, t
     while status is None:
         # one accepted step (scipy's RungeKutta._step_impl)
         min_step = 10 * abs(math.nextafter(t, math.inf) - t)
@@ -220,6 +242,12 @@ def solve_segment(fun, t_span, y0, method="RK45", *, rtol=1e-3, atol=1e-6, max_s
             rejected = True
         if status == -1:
             break
+        n_steps += 1
+        if n_steps % STALL_STEPS == 0:
+            why = stalled(n_steps, t_start, t_new, t_bound, max_step=max_step)
+            if why:
+                status, message = -1, why
+                break
         t_old, y_old = t, y
         t, y, f = t_new, y_new, f_new
         if t == t_bound:

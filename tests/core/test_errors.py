@@ -12,7 +12,7 @@ from acausal import Component, Eq, RotationalFlange, TranslationalFlange, Variab
 from acausal.errors import (ChatteringError, ConnectError, ModelError, ParameterError, SimulationError,
                             StructurallySingularError, UnbalancedModelError)
 from acausal.library.blocks import Constant
-from acausal.library.rotational import Fixed, IdealGear, Inertia, Spring, SpringDamper, Torque
+from acausal.library.rotational import Damper, Fixed, IdealGear, Inertia, Spring, SpringDamper, Torque
 
 
 def compile_(m, **kw):
@@ -457,3 +457,50 @@ def test_bad_simulation_options_are_model_errors_naming_the_option(kw, text):
     with pytest.raises(ModelError) as exc:
         ac.simulate(ac.compile_model(m), 1.0, **kw)
     assert text in str(exc.value)
+
+
+# -- an explicit method held at its stability limit ----------------------------------------------------------
+@pytest.fixture(scope="module")
+def stiff_damped():
+    """An inertia on a damper of 1e28 N*m*s/rad: RK45's stable step is ~3e-28 s (|h*lambda| < 3.3)."""
+    m = ac.Model("stiff_damped")
+    j = m.add(Inertia("j", J=1.0))
+    d = m.add(Damper("d", d=1e28))
+    f = m.add(Fixed("f"))
+    m.connect(j.flange_a, d.flange_a)
+    m.connect(d.flange_b, f.flange)
+    return compile_(m)
+
+
+@pytest.mark.parametrize("how", ["kernel", "kernel_t_eval", "python", "scipy_class"])
+def test_an_explicit_method_stalled_by_stiffness_fails_naming_the_rate_and_bdf(stiff_damped, how, monkeypatch):
+    """The run ends with a SimulationError that gives the step size, the steps it would need and the hint to
+    use an implicit method, on every explicit path (the compiled kernel with and without output times, the
+    Python RK45 loop, a scipy solver class), instead of running, and filling memory, for ever."""
+    import scipy.integrate
+    kw = {}
+    if how == "kernel_t_eval":
+        kw["n_points"] = 11
+    elif how == "python":
+        monkeypatch.setenv("ACAUSAL_JIT", "0")
+    elif how == "scipy_class":
+        kw["method"] = scipy.integrate.RK23
+    with pytest.raises(SimulationError, match=r"took \d+ steps of .* s on average(.|\n)*needs .*e\+\d+ steps"
+                                              r"(.|\n)*Hint: .*stiff .*BDF") as err:
+        ac.simulate(stiff_damped, t_end=1.0, x0={"j.w": 1.0}, **kw)
+    assert err.value.t is not None and err.value.t < 1e-15
+    res = ac.simulate(stiff_damped, t_end=1.0, x0={"j.w": 1.0}, method="BDF")        # an implicit method takes it in stride
+    assert abs(res["j.w"][-1]) < 1e-12
+
+
+def test_stalled_rule_by_hand():
+    """`segment.stalled`: nothing before STALL_STEPS steps; after them a failure only when the projected steps
+    exceed STALL_PROJECTED, and never when the steps are as long as max_step allows."""
+    from acausal.simulate.segment import STALL_PROJECTED, STALL_STEPS, stalled
+    n = STALL_STEPS
+    assert stalled(n - 1, 0.0, 1e-30, 1.0) is None                          # too few steps to judge
+    assert stalled(n, 0.0, n * 1.0 / (0.5 * STALL_PROJECTED), 1.0) is None  # projected 5e8 steps: a long run
+    why = stalled(n, 2.0, 2.0 + n * 1e-12, 3.0, "RK23")                     # projected 1e12
+    assert why.startswith(f"RK23 took {n} steps of 1e-12 s") and "needs 1e+12 steps" in why
+    assert stalled(n, 0.0, n * 1e-12, 1.0, max_step=1e-12) is None          # what the caller asked for
+    assert "needs inf steps" in stalled(n, 0.0, 0.0, 1.0)                  # no progress at all
