@@ -958,7 +958,12 @@ class HybridRunner:
         x_before = x.copy()
         d_new, x, ch = self._decide(t, x, d, False, fired)
         self._events.extend(ch)
-        self._moved = {hi for hi, k in enumerate(self._mode_k) if d_new[k] != d[k]}     # for the next segment
+        # for the next segment: the components whose mode changed at this instant, also those that changed and
+        # came back (stuck and broke away again in one iteration: re-initialised onto their switching surface,
+        # held there by other elements, so their guard's round-off is no crossing either)
+        switched = {e.component for e in ch if e.from_mode != e.to_mode}
+        self._moved = {hi for hi, (h, k) in enumerate(zip(self.hybrid, self._mode_k))
+                       if d_new[k] != d[k] or h.component in switched}
         same_x, same_d = _same(x, x_before), _same(d_new, d)
         if fired is not None and not ch and same_x and same_d:
             self._check_stall(t, d, fired)
