@@ -673,7 +673,13 @@ class HybridRunner:
                 o = obs(Wm, None)                                   # that does not solve may be inf
             return np.array([np.broadcast_to(o[n], (X.shape[1],)) for n in names]) - goal[:, None]
 
-        x = gauss_newton(g, x, goal, max_iter=8, tol=1e-13)
+        # to the round-off of the states (8 eps of the largest, a few terms' worth), and never to more than the
+        # absolute 1e-13: a slip speed set to 0 at a stick that is the difference of two states of 6e-4 rad/s
+        # was left at 5.7e-15 rad/s by |r| <= 1e-13 alone, and the stuck element crept under its constraint
+        # torque (a loss power tau * w_rel of the wrong sign); at speeds of 100 rad/s 1e-13 is their round-off
+        tol = min(1e-13, 8 * np.finfo(float).eps * max(float(np.max(np.abs(x), initial=0.0)),
+                                                        float(np.max(np.abs(goal)))))
+        x = gauss_newton(g, x, goal, max_iter=8, tol=tol)
         return x, d
 
     def _value_of(self, t, x, d, expr):
