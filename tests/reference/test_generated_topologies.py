@@ -10,8 +10,9 @@ Contract of every case:
 
 * a valid case (no invalid parameter) compiles and simulates to t_end with finite results, and the energy
   balance holds: source work = (kinetic + elastic energy gained) + dissipated energy (loss_power
-  integrated), within 1e-4 of the energy turned over (Simpson's rule between events on a 20 kHz output grid;
-  solver rtol 1e-7): no valid model is rejected;
+  integrated), within 1e-4 of the energy turned over (Simpson's rule between events on a 20 kHz output grid,
+  a piece between events of fewer than 3 points run again with 4 more inside it; solver rtol 1e-7), and no
+  dissipative element's loss power is below -(1e-9 turnover + 1e-15 W): no valid model is rejected;
 * a case with an invalid parameter raises an error of the acausal.errors hierarchy whose message names one of
   the model's components.
 
@@ -25,7 +26,11 @@ contact that began and ended inside one (test_guard_sampling.py: guards are samp
 the "LossyGear energy balance" cases the generator used to tolerate were that missed contact (an
 ElastoBacklash in contact held the spring energy that no torque had put in); a LossyGear or Clutch whose
 motion a Speed source prescribes, stuck at t = 0 (non-finite constraint torque), and several friction
-elements in one inconsistent loop (the mixed-system search now goes breadth first).
+elements in one inconsistent loop (the mixed-system search now goes breadth first); a clutch of ~0 capacity
+that stuck and broke away again at one instant, on a body held at rest by stuck gears, chattering on its
+speed's round-off; a stuck clutch whose slip speed (not a state) its stick left at 5.7e-15 rad/s, creeping with
+a negative loss power; and the trapezoid rule's error on a two-point piece, which the quadrature estimate did
+not see (the last cases of this file).
 
 Known limit, outside the drawn ranges: a normal force amplitude below 1e-12 fn_max (1e-155 N, say) together
 with a torque of about 1e-61 N*m at t = 0 chatters at t = 0: the sticking decision changes within 1e-63 s,
@@ -279,6 +284,33 @@ def run_case(case):
         return "rejected", f"{type(exc).__name__}: {text}"
     assert np.all(np.isfinite(x)), "non-finite states"
     assert res.t[-1] == pytest.approx(T_END)
+    short = short_pieces(res.t)
+    if short:
+        # a piece of fewer than 3 output points between events (two events, or the start and an event, within
+        # one output interval) is integrated by the trapezoid rule, whose error on it the stride-2 estimate
+        # cannot see (the same two points at either stride): found with 'zero_force_ground_clutch_energy'
+        # below, where such a piece is the whole deceleration of the run (t = 0 to the stick at 4.96e-5 s <
+        # 5e-5 s) and its trapezoid error, T**3 / 12 * |P''| summed over source work and loss, is 1.13e-10 J
+        # (7.6e-11 + 3.8e-11 by hand), 1.2e-4 of the turnover. The run again with 4 more output points inside
+        # each such piece (output points do not change the steps or events) gives every piece Simpson's rule
+        # and an error estimate.
+        extra = np.concatenate([np.linspace(a, b, 6)[1:-1] for a, b in short])
+        again = ac.simulate(cm, T_END, x0=x0, t_eval=np.union1d(np.linspace(0.0, T_END, N_OUT), extra), **RUN)
+        assert [(e.t, e.component, e.to_mode) for e in again.events] == \
+            [(e.t, e.component, e.to_mode) for e in res.events], "output points changed the events"
+        res = again
+    return "simulated", check_energy(res, book)
+
+
+def short_pieces(t):
+    """(start, end) of each piece of the output between events (cut at the repeated output times, as
+    `integral` cuts) that has a positive length and fewer than 3 points."""
+    cuts = [0, *(np.nonzero(t[1:] == t[:-1])[0] + 1), len(t)]
+    return [(float(t[a]), float(t[b - 1])) for a, b in zip(cuts[:-1], cuts[1:]) if b - a < 3 and t[b - 1] > t[a]]
+
+
+def check_energy(res, book):
+    """The energy contract of a simulated case (AssertionError if broken); returns the residual as text."""
     resid, turnover, min_loss, quad = energy_residual(res, book)
     # the solver's absolute tolerance on the speeds, as energy: a model nearly at rest (w ~ 1e-5 rad/s) has an
     # energy turnover so small that atol, not rtol, bounds its error (10x: the error of the whole run)
@@ -289,7 +321,7 @@ def run_case(case):
     # a kink: the error on the fine grid is about 1/3 of the fine-coarse difference)
     assert resid <= ENERGY_TOL * turnover + 3 * quad + floor, \
         f"energy balance off by {resid:.3g} of {turnover:.3g} (quadrature error estimate {quad:.3g})"
-    return "simulated", f"energy residual {resid / turnover:.2e} of the turnover (quadrature {quad / turnover:.1e})"
+    return f"energy residual {resid / turnover:.2e} of the turnover (quadrature {quad / turnover:.1e})"
 
 
 def _all_names(case):
@@ -778,12 +810,19 @@ def test_redundant_stuck_pair_breaks_away_together(hang_guard):
 
 
 # Found by the slow random run of session 10 (`-m slow`, test_generated_topologies_large), and rejected by the
-# code of session 9 (commit 5e29a7f) the same way, on the Python path and on the kernels: two lossy gears of
-# ratio 1 between three bodies, the third held to ground by a clutch whose normal force is 1e-115 N (the
-# generated signal's offset), the fourth body joined by a spring. At t = 0.0139 s the clutch chatters between
-# stuck and backward: ChatteringError (52 events within 1e-9 s). Its capacity is round-off, so stuck and
-# sliding at that capacity are the same torque to 1e-115 N*m; the event iteration has no rule that settles
-# it. Not fixed: a strict xfail, so that a fix shows.
+# code of session 9 (commit 5e29a7f) the same way: two lossy gears of ratio 1 between three bodies, the third
+# held to ground by a clutch whose normal force is 9.9e-116 N (the generated signal's offset), the fourth body
+# joined by a spring. The stuck gears hold the three bodies at rest; the clutch (capacity 5e-116 N*m) slides
+# backward at their round-off speed (4e-35 rad/s). At t = 0.0139 s that speed crossed 0: the clutch stuck,
+# took its minimum-norm share of the stuck group (-0.187 N*m, beyond its capacity), broke away backward again,
+# its speed re-initialised to exactly 0, all at one instant, so its mode did not change over the instant. The
+# round-off band rules for a guard of a component that has just changed mode (events.HybridRunner:
+# _spurious_crossing, _guard_functions) looked only at the net change, so in the next segment the speed's
+# round-off (accelerations of +-1e-31 rad/s**2) crossed 0 again at once: stuck -> backward 52 times within
+# 1e-9 s, ChatteringError. The same with a capacity of 1e-30 (at t = 0.0139 s) or 1e-25 N*m (at 9.5e-4 s): not
+# a matter of the capacity's size. A component that changed mode and came back in one event iteration now
+# counts as changed for the next segment: the clutch slides through, at ~0 speed with its ~0 torque, and the
+# run equals the same model without the clutch (test below).
 NEAR_ZERO_CAPACITY_BETWEEN_LOSSY_GEARS = {
     'inertias': [{'J': 1.0, 'w0': 0.0}, {'J': 1.0, 'w0': 0.0}, {'J': 1.0, 'w0': 0.0}, {'J': 1.0, 'w0': 0.5}],
     'couplings': [{'kind': 'LossyGear', 'ratio': 1.0, 'loss_table': ((0.0, 0.5, 1.0, 0.0, 1.0),)},
@@ -795,10 +834,20 @@ NEAR_ZERO_CAPACITY_BETWEEN_LOSSY_GEARS = {
 
 
 # Two more found by the same run, failing the same way on session 9's code (5e29a7f, same numbers), both with a
-# ground clutch of zero normal force next to a spring on a slowly turning body (w0 = 2**-9 rad/s): the loss
-# power of one element reaches -5.4e-15 W against the round-off allowance of -2.0e-15 W
-# ('zero_force_ground_clutch_negative_loss'), and the energy balance is off by 1.13e-10 J of a 9.5e-7 J
-# turnover against the 1.05e-10 J allowed ('zero_force_ground_clutch_energy'). Not fixed: strict xfails.
+# ground clutch of zero normal force next to a spring on a slowly turning body (w0 = 2**-9 rad/s):
+# 'zero_force_ground_clutch_negative_loss': the loss power of cpl0 (a coupling clutch, stuck from t = 7.1e-5 s)
+# was -5.4e-15 W against the round-off allowance of -2.0e-15 W. Its slip speed w_rel = j1.w - j0.w is not a
+# state; the stick re-initialises it to 0 by a Gauss-Newton step on the states (events.HybridRunner._reinit),
+# which accepted |w_rel| <= 1e-13 rad/s absolute and so left the 5.7e-15 rad/s of the located crossing: the
+# stuck clutch crept at that speed under its constraint torque of -0.95 N*m, tau * w_rel = -5.4e-15 W, energy
+# from friction (a modelling error, not round-off: the speeds are 6e-4 rad/s, their round-off 1e-19). The
+# re-initialisation now ends at the states' round-off: w_rel is 1e-19 after the stick, the loss power -2e-19 W.
+# 'zero_force_ground_clutch_energy': the energy balance was off by 1.13e-10 J of a 9.5e-7 J turnover against
+# the 1.05e-10 J allowed. The model is right (with 200001 output points the residual is 7e-21 J): j0 stops at
+# 4.96e-5 s, before the first output point after t = 0, so the whole deceleration was one piece of two points,
+# integrated by the trapezoid rule, whose error (1.13e-10 J, derived by hand in the test
+# test_trapezoid_error_of_a_two_point_piece) the stride-2 error estimate cannot see. run_case now samples such
+# pieces with more output points; the allowances are unchanged (test_energy_check_catches_real_errors).
 ROUNDOFF_ENERGY_CASES = {
     'zero_force_ground_clutch_negative_loss': {
         'inertias': [{'J': 0.5, 'w0': 0.001953125}, {'J': 1.0, 'w0': 0.0}, {'J': 1.0, 'w0': 0.0}],
@@ -821,19 +870,135 @@ ROUNDOFF_ENERGY_CASES = {
 }
 
 
-@pytest.mark.xfail(strict=True, reason="a clutch of round-off capacity between two lossy gears chatters "
-                                       "(ChatteringError at t = 0.0139 s), found in session 10, not fixed")
-def test_near_zero_capacity_between_lossy_gears(hang_guard):
+
+
+def _capacity_case(offset):
+    case = {**NEAR_ZERO_CAPACITY_BETWEEN_LOSSY_GEARS}
+    gnd = {**case["grounds"][0], "signal": {**case["grounds"][0]["signal"], "offset": offset}}
+    return {**case, "grounds": [gnd]}
+
+
+@pytest.mark.parametrize("offset", [9.92609760343767e-116, 1e-30, 1e-25, 1e-20])
+def test_near_zero_capacity_between_lossy_gears(offset, hang_guard):
+    """A clutch of capacity ~0 on a body the stuck gears hold at rest slides with ~0 torque, without
+    chattering, and the run is that of the same model without the clutch (an independent model: one component
+    fewer, no friction element at that body). The first offset is the generated case; 1e-30 and 1e-25 chattered
+    the same way (at t = 0.0139 s and 9.5e-4 s)."""
+    case = _capacity_case(offset)
     with hang_guard(CASE_TIMEOUT):
-        outcome, detail = run_case(NEAR_ZERO_CAPACITY_BETWEEN_LOSSY_GEARS)
-    assert outcome == "simulated", detail
+        outcome, detail = run_case(case)         # the energy balance and loss signs included
+        assert outcome == "simulated", detail
+        model, _ = build(case)
+        res = ac.simulate(ac.compile_model(model), T_END, x0=initial_speeds(case), n_points=N_OUT, **RUN)
+        bare = {**case, "grounds": []}
+        ref_model, _ = build(bare)
+        ref = ac.simulate(ac.compile_model(ref_model), T_END, x0=initial_speeds(bare), n_points=N_OUT, **RUN)
+    capacity = 0.5 * 1.0 * offset                   # mu(0) * cgeo * fn_max * f_normalized
+    assert np.max(np.abs(res["gnd0.tau"])) <= capacity * (1 + 1e-12)
+    assert len([e for e in res.events if e.component == "gnd0"]) <= 4
+    assert set(res.modes["cpl0"]) == set(res.modes["cpl1"]) == {"stuck"} == set(ref.modes["cpl1"])
+    at = np.searchsorted(res.t, ref.t, side="right") - 1            # the output grid (after any event there)
+    assert np.array_equal(res.t[at], ref.t)
+    for name in ("j3.w", "cpl2.tau", "cpl1.tau_loss", "cpl0.tau_loss"):
+        scale = np.max(np.abs(ref[name]))
+        assert res[name][at] == pytest.approx(ref[name], abs=1e-6 * scale), name
+    assert np.max(np.abs(res["j2.w"])) < 1e-30                      # held at rest by the stuck gears
 
 
-@pytest.mark.xfail(strict=True, raises=AssertionError,
-                   reason="energy checks missed at round-off scale next to a zero-force clutch, found in "
-                          "session 10, not fixed")
+def test_stuck_clutch_slip_is_round_off_after_its_stick(hang_guard):
+    """The coupling clutch cpl0 of 'zero_force_ground_clutch_negative_loss' sticks at t = 7.1e-5 s; its slip
+    speed is the difference of two bodies' speeds (not a state). After the stick it is 0 to the round-off of
+    those speeds (8 ulp of the largest), and so its loss power, with the constraint torque, to that times |tau|:
+    it was 5.7e-15 rad/s (-5.4e-15 W)."""
+    case = ROUNDOFF_ENERGY_CASES["zero_force_ground_clutch_negative_loss"]
+    with hang_guard(CASE_TIMEOUT):
+        model, _ = build(case)
+        res = ac.simulate(ac.compile_model(model), T_END, x0=initial_speeds(case), n_points=N_OUT, **RUN)
+    stick = [e.t for e in res.events if e.component == "cpl0" and e.to_mode == "stuck"]
+    assert len(stick) == 1 and stick[0] < 1e-4
+    after = res.t > stick[0]
+    assert set(res.modes["cpl0"][after]) == {"stuck"}
+    speed = max(np.max(np.abs(res["j0.w"])), np.max(np.abs(res["j1.w"])))
+    round_off = 8 * np.finfo(float).eps * speed
+    assert np.max(np.abs(res["cpl0.w_rel"][after])) <= round_off
+    assert np.min(res["cpl0.loss_power"][after]) >= -round_off * np.max(np.abs(res["cpl0.tau"][after]))
+
+
 @pytest.mark.parametrize("name", sorted(ROUNDOFF_ENERGY_CASES))
 def test_zero_force_ground_clutch_energy_roundoff(name, hang_guard):
     with hang_guard(CASE_TIMEOUT):
         outcome, detail = run_case(ROUNDOFF_ENERGY_CASES[name])
     assert outcome == "simulated", detail
+
+
+def _energy_case_runs():
+    """'zero_force_ground_clutch_energy' on the output grid and with the short piece sampled (run_case's)."""
+    case = ROUNDOFF_ENERGY_CASES["zero_force_ground_clutch_energy"]
+    model, book = build(case)
+    cm = ac.compile_model(model)
+    coarse = ac.simulate(cm, T_END, x0=initial_speeds(case), n_points=N_OUT, **RUN)
+    (a, b), = short_pieces(coarse.t)
+    fine_t = np.union1d(np.linspace(0.0, T_END, N_OUT), np.linspace(a, b, 6)[1:-1])
+    fine = ac.simulate(cm, T_END, x0=initial_speeds(case), t_eval=fine_t, **RUN)
+    return coarse, fine, book
+
+
+def test_trapezoid_error_of_a_two_point_piece(hang_guard):
+    """The energy residual of 'zero_force_ground_clutch_energy' on the output grid is the trapezoid rule's error
+    on its first piece [0, T], derived by hand: j0 (J = 0.5) slides on gnd0 (tau_c = 0.5 * 70 * 0.5625 =
+    19.6875 N*m) under the source 3 sin(10 pi t), so w = w0 - (tau_c / J) t + 30 pi t**2 + O(t**3) (the spring's
+    torque, ~1e-6 N*m, is left out). The loss power tau_c w has P'' = 2 * 30 pi tau_c, its trapezoid error
+    T**3 / 12 * P''; the source power 30 pi t w + O(t**3) is 0 at both ends (the rule gives 0), its integral
+    30 pi (w0 T**2 / 2 - (tau_c / J) T**3 / 3). The residual work - stored - dissipated is minus their sum. The
+    stick time T is checked against the closed form of w = 0 too. With the piece sampled the residual is at
+    round-off."""
+    with hang_guard(CASE_TIMEOUT):
+        coarse, fine, book = _energy_case_runs()
+    w0, tau_c, J, A, om = 2.0 ** -9, 0.5 * 70.0 * 0.5625, 0.5, 3.0, 10 * np.pi
+    from scipy.optimize import brentq
+    T_stick = brentq(lambda t: w0 - tau_c / J * t + A / J * (1 - np.cos(om * t)) / om, 1e-6, 1e-4, xtol=1e-18)
+    assert coarse.events[0].t == pytest.approx(T_stick, rel=1e-6)
+    T = coarse.events[0].t
+    beta = A / J * om / 2                                        # 30 pi
+    loss_error = T ** 3 / 12 * 2 * beta * tau_c
+    work_missed = A * om * (w0 * T ** 2 / 2 - tau_c / J * T ** 3 / 3)
+    resid_coarse = integral(coarse.t, coarse["src0.tau"] * coarse["j0.w"])[1] - integral(
+        coarse.t, sum(coarse[f"{n}.loss_power"] for n in book["losses"]))[1]
+    stored = lambda r: sum(0.5 * Jk * r[f"{n}.w"] ** 2 for n, Jk in book["inertias"]) + sum(
+        0.5 * c * r[f"{n}.phi_rel"] ** 2 for n, c, _ in book["springs"])
+    resid_coarse -= stored(coarse)[-1] - stored(coarse)[0]
+    assert resid_coarse == pytest.approx(-(loss_error + work_missed), rel=1e-3)
+    assert energy_residual(coarse, book)[3] == 0.0               # the stride-2 estimate is blind there
+    resid_fine, turnover, _, _ = energy_residual(fine, book)
+    assert resid_fine <= 1e-9 * turnover
+
+
+class _Altered:
+    """A result with some of its variables replaced (for checks of the checker)."""
+
+    def __init__(self, res, **values):
+        self.t, self._res, self._values = res.t, res, {k.replace("__", "."): v for k, v in values.items()}
+
+    def __getitem__(self, name):
+        return self._values[name] if name in self._values else self._res[name]
+
+
+def test_energy_check_catches_real_errors(hang_guard):
+    """The checks run_case applies (check_energy) on the sampled run of 'zero_force_ground_clutch_energy': they
+    pass on it, and fail on an energy error of 2 ENERGY_TOL of the turnover (gnd0's loss power 2e-4 of the
+    turnover too large, integrated), on a loss power of -1e-12 W, and on the -5.4e-15 W of the creeping stuck
+    clutch this file found (the allowance 1e-9 turnover + 1e-15 W is 2e-15 W here)."""
+    with hang_guard(CASE_TIMEOUT):
+        _, fine, book = _energy_case_runs()
+    check_energy(fine, book)
+    _, turnover, _, _ = energy_residual(fine, book)
+    lp = fine["gnd0.loss_power"]
+    dissipated = integral(fine.t, lp)[1]
+    bigger = _Altered(fine, gnd0__loss_power=lp * (1 + 2 * ENERGY_TOL * turnover / dissipated))
+    with pytest.raises(AssertionError, match="energy balance off"):
+        check_energy(bigger, book)
+    late = fine.t > 0.05
+    for negative in (-1e-12, -5.4e-15):
+        pulled = _Altered(fine, cpl0__loss_power=np.where(late, negative, fine["cpl0.loss_power"]))
+        with pytest.raises(AssertionError, match="produced energy"):
+            check_energy(pulled, book)
