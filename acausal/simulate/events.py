@@ -729,7 +729,13 @@ class HybridRunner:
                 o = obs(Wm, None)                                   # that does not solve may be inf
             return np.array([np.broadcast_to(o[n], (X.shape[1],)) for n in names]) - goal[:, None]
 
-        x = gauss_newton(g, x, goal, max_iter=8, tol=1e-13)
+        # to the round-off of the states (8 eps of the largest, a few terms' worth), and never to more than the
+        # absolute 1e-13: a slip speed set to 0 at a stick that is the difference of two states of 6e-4 rad/s
+        # was left at 5.7e-15 rad/s by |r| <= 1e-13 alone, and the stuck element crept under its constraint
+        # torque (a loss power tau * w_rel of the wrong sign); at speeds of 100 rad/s 1e-13 is their round-off
+        tol = min(1e-13, 8 * np.finfo(float).eps * max(float(np.max(np.abs(x), initial=0.0)),
+                                                        float(np.max(np.abs(goal)))))
+        x = gauss_newton(g, x, goal, max_iter=8, tol=tol)
         return x, d
 
     def _value_of(self, t, x, d, expr):
@@ -1014,7 +1020,12 @@ class HybridRunner:
         x_before = x.copy()
         d_new, x, ch = self._decide(t, x, d, False, fired)
         self._events.extend(ch)
-        self._moved = {hi for hi, k in enumerate(self._mode_k) if d_new[k] != d[k]}     # for the next segment
+        # for the next segment: the components whose mode changed at this instant, also those that changed and
+        # came back (stuck and broke away again in one iteration: re-initialised onto their switching surface,
+        # held there by other elements, so their guard's round-off is no crossing either)
+        switched = {e.component for e in ch if e.from_mode != e.to_mode}
+        self._moved = {hi for hi, (h, k) in enumerate(zip(self.hybrid, self._mode_k))
+                       if d_new[k] != d[k] or h.component in switched}
         same_x, same_d = _same(x, x_before), _same(d_new, d)
         if fired is not None and not ch and same_x and same_d:
             self._check_stall(t, d, fired)
