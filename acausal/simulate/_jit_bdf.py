@@ -31,6 +31,7 @@ from numba import njit
 from ._jit_kernels import (BDF, EVENT, FULL, GRID, REACHED, TOO_SMALL, UNSOLVED, _guard_values, _interp, _scan,
                            call_llvm, evaluate)
 from .bdf import _ALPHA, _ERROR_CONST, _GAMMA, MAX_FACTOR, MAX_ORDER, MIN_FACTOR, NEWTON_MAXITER
+from .segment import STALL_STEPS
 
 EPS = float(np.finfo(float).eps)
 ALPHA = np.asarray(_ALPHA, dtype=float)
@@ -294,7 +295,8 @@ def bdf_segment(W, fin, st, st_k, st_off, st_slots, y0, t0, t_bound, rtol, atol,
                 gk, gv0, gz, gdir, g_old, teval, teval_i, T_out, Y_out, n_out, y_end, t_hit):
     """Integrate from (t0, y0) towards t_bound with BDF until the first guard crossing.
 
-    Persistent state (allocated by the caller, kept between calls when the output buffer was full): S (step
+    Persistent state (allocated by the caller, kept between calls when the output buffer was full, or with
+    `teval` after STALL_STEPS steps, when it returns FULL): S (step
     size, order, equal steps, LU stale, Jacobian current, fresh start flag), D (MAX_ORDER + 3, n) backward
     differences, J the dense Jacobian, M, piv, nz and cnt its Newton matrix's LU (`_lu`), g_old the guards at the last step's
     end, C the counters (rhs calls, Jacobians, LUs, steps). Outputs as `_jit_kernels.segment`. Returns
@@ -391,9 +393,10 @@ def bdf_segment(W, fin, st, st_k, st_off, st_slots, y0, t0, t_bound, rtol, atol,
         status = REACHED
     cap = T_out.size
     use_teval = teval.size > 0
+    steps_here = 0
     while status == 99:
-        if not use_teval and n_out >= cap:
-            status = FULL
+        if (n_out >= cap) if not use_teval else (steps_here >= STALL_STEPS):
+            status = FULL               # (with teval: the caller checks that the segment is not stalled)
             break
         min_step = 10 * abs(np.nextafter(t, np.inf) - t)
         if h_abs > max_step:
@@ -507,6 +510,7 @@ def bdf_segment(W, fin, st, st_k, st_off, st_slots, y0, t0, t_bound, rtol, atol,
             break
         # accepted
         C[C_STEPS] += 1
+        steps_here += 1
         t_old = t
         n_equal += 1
         t = t_new

@@ -364,8 +364,9 @@ class JitSegments:
                 if self._stall:
                     status = K.TOO_SMALL
                     break
-                T = np.concatenate([T, np.empty(T.size)])
-                Y = np.concatenate([Y, np.empty(Y.shape)])
+                if not te.size:
+                    T = np.concatenate([T, np.empty(T.size)])
+                    Y = np.concatenate([Y, np.empty(Y.shape)])
                 continue
             break
         if status == K.UNSOLVED:

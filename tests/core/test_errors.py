@@ -504,3 +504,27 @@ def test_stalled_rule_by_hand():
     assert why.startswith(f"RK23 took {n} steps of 1e-12 s") and "needs 1e+12 steps" in why
     assert stalled(n, 0.0, n * 1e-12, 1.0, max_step=1e-12) is None          # what the caller asked for
     assert "needs inf steps" in stalled(n, 0.0, 0.0, 1.0)                  # no progress at all
+
+
+def test_bdf_with_output_times_returns_to_the_stall_check_and_resumes_exactly(stiff_damped, monkeypatch):
+    """The BDF kernel with output times hands control back every STALL_STEPS steps (so a stalled segment can
+    be stopped) and resumes where it was: with that chunk made 7 steps, the same run to the same bits."""
+    import importlib
+    jit_bdf = importlib.import_module("acausal.simulate._jit_bdf")
+    kw = dict(x0={"j.w": 1.0}, method="BDF", n_points=50)
+    want = ac.simulate(stiff_damped, t_end=1.0, **kw)
+    assert want.stats["nsteps"] > 14
+    py = jit_bdf.bdf_segment.py_func                    # the same kernel in Python, with a chunk of 7 steps
+    monkeypatch.setitem(py.__globals__, "STALL_STEPS", 7)
+    returns = []
+
+    def small(*a):
+        out = py(*a)
+        returns.append(out[0])
+        return out
+    monkeypatch.setattr(jit_bdf, "bdf_segment", small)
+    got = ac.simulate(stiff_damped, t_end=1.0, **kw)
+    assert returns.count(jit_bdf.FULL) >= want.stats["nsteps"] // 7 - 1 and returns[-1] != jit_bdf.FULL
+    assert got.stats["nsteps"] == want.stats["nsteps"]
+    for name in ("j.w", "j.phi"):
+        assert np.array_equal(got[name], want[name])
