@@ -307,7 +307,12 @@ class JitSegments:
         Jacobian's address where it is an LLVM function of the work vector; for a model with torn loops the
         address of its compiled partial derivatives and their chain (`_pack_stage_jacobian`); else (0, 0, 0)
         and forward differences grouped by structurally orthogonal columns of its pattern (every entry where
-        there is no pattern)."""
+        there is no pattern). Memoised with the model's kernel arrays (`_model_arrays`): the column groups are a
+        function of the pattern, and each run appending its compiled Jacobian to their `keep` list again made
+        that list grow by one entry per run."""
+        if self._jac is None:
+            memo = self.cm._memo["kernel_arrays"]        # made by _model_arrays in __init__
+            self._jac = memo.get("jacobian")
         if self._jac is None:
             from .bdf import _column_groups
             num = self.cm.numeric
@@ -329,7 +334,7 @@ class JitSegments:
                 self._keep.append(num.jac_fun.parts)
             key = np.unique(rows * max(n, 1) + cols)
             group, n_groups = _column_groups(n, key // max(n, 1), key % max(n, 1))
-            self._jac = (jac, sj, rows, cols, np.asarray(group, dtype=np.int64), int(n_groups))
+            self._jac = memo["jacobian"] = (jac, sj, rows, cols, np.asarray(group, dtype=np.int64), int(n_groups))
         return self._jac
 
     def _bdf_kernel(self, t_span, y0, rtol, atol, max_step, guards, t_eval):

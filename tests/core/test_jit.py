@@ -229,3 +229,28 @@ def test_kernel_caches_go_stale_with_the_sources_compiled_into_them(tmp_path):
         assert caching.IndexDataCacheFile(str(tmp_path), fn.__name__, stamp).load(("signature",)) == "machine code"
         edited = (own, tuple((n, "0" * 64 if n == sorted(deps)[0] else h) for n, h in extra))
         assert caching.IndexDataCacheFile(str(tmp_path), fn.__name__, edited).load(("signature",)) is None
+
+
+def test_bdf_kernel_description_is_made_once_per_model_and_process():
+    """The BDF kernel's Jacobian description (address, column groups) is memoised with the model's kernel
+    arrays: a second run finds it, the list of compiled functions kept alive does not grow with the runs, and
+    the runs are the same to the bit."""
+    m = ac.Model("two_mass_bdf")
+    j1, j2 = m.add(Inertia("j1", J=1.0)), m.add(Inertia("j2", J=2.0))
+    s, g = m.add(Spring("s", c=1e4)), m.add(Spring("g", c=5e3))
+    f = m.add(Fixed("f"))
+    m.connect(j1.flange_b, s.flange_a)
+    m.connect(s.flange_b, j2.flange_a)
+    m.connect(j2.flange_b, g.flange_a)
+    m.connect(g.flange_b, f.flange)
+    cm = ac.compile_model(m, cache=False)
+    kw = dict(method="BDF", x0={"j1.w": 1.0})
+    first = ac.simulate(cm, 0.05, **kw)
+    memo = cm._memo["kernel_arrays"]
+    keep = memo["arrays"][5]
+    assert first.stats["segments_compiled"] > 0 and memo.get("jacobian") is not None
+    n_keep, jac = len(keep), memo["jacobian"]
+    for _ in range(3):
+        again = ac.simulate(cm, 0.05, **kw)
+        assert np.array_equal(again["j1.w"], first["j1.w"]) and np.array_equal(again.t, first.t)
+    assert len(keep) == n_keep and memo["jacobian"] is jac
