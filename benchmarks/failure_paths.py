@@ -14,6 +14,10 @@ limit flaky. The cases:
 * `bdf_nan_start`: a right-hand side that is NaN at t0; ValueError.
 * `coupled_clutches_baseline` (tests/reference/test_baselines.py): the hand-written CoupledClutches at
   rtol 1e-6 (not a failure path; its old limit was 2 s).
+* `rk45_stalled`, `rk45_stalled_python` (tests/core/test_errors.py, session 11): an inertia on a damper of
+  1e28 N*m*s/rad on RK45, compiled kernel and Python loop (ACAUSAL_JIT=0); SimulationError once the segment's
+  100 000 steps project to more than 1e9 (`segment.stalled`). No test ever asserted a limit; 10 s is the
+  budget set for them. The script prints the error's first line.
 """
 
 from __future__ import annotations
@@ -33,7 +37,7 @@ sys.path.insert(0, str(ROOT))
 
 import acausal as ac  # noqa: E402
 from acausal.simulate.bdf import BDF  # noqa: E402
-from acausal.library.rotational import Inertia  # noqa: E402
+from acausal.library.rotational import Damper, Fixed, Inertia  # noqa: E402
 from benchmarks.baselines.coupled_clutches import simulate_coupled_clutches  # noqa: E402
 
 
@@ -68,6 +72,31 @@ def cases():
             raise AssertionError(f"expected {exc_type.__name__}")
         return run
 
+    stiff = ac.Model("stiff_damped")
+    js = stiff.add(Inertia("j", J=1.0))
+    ds = stiff.add(Damper("d", d=1e28))
+    fs = stiff.add(Fixed("f"))
+    stiff.connect(js.flange_a, ds.flange_a)
+    stiff.connect(ds.flange_b, fs.flange)
+    stiff = ac.compile_model(stiff)
+
+    def stalled(jit):
+        def run():
+            old = os.environ.get("ACAUSAL_JIT")
+            os.environ["ACAUSAL_JIT"] = jit
+            try:
+                ac.simulate(stiff, 1.0, x0={"j.w": 1.0})
+            except ac.SimulationError as exc:
+                run.message = str(exc).splitlines()[0]
+                return
+            finally:
+                if old is None:
+                    os.environ.pop("ACAUSAL_JIT")
+                else:
+                    os.environ["ACAUSAL_JIT"] = old
+            raise AssertionError("expected SimulationError")
+        return run
+
     def blowup():
         sol = solve_ivp(lambda t, y: y * y, (0.0, 2.0), [1.0], method=BDF)
         assert sol.status == -1 and sol.t[-1] < 1.0
@@ -81,6 +110,8 @@ def cases():
         "bdf_nan_start": (5.0, expect(ValueError, lambda: solve_ivp(
             lambda t, y: [np.nan, -y[1]], (0, 1), [1.0, 1.0], method=BDF))),
         "coupled_clutches_baseline": (2.0, lambda: simulate_coupled_clutches(rtol=1e-6)),
+        "rk45_stalled": (10.0, stalled("1")),
+        "rk45_stalled_python": (10.0, stalled("0")),
     }
 
 
@@ -99,7 +130,8 @@ def main(argv=None):
             t0 = time.perf_counter()
             fn()
             best = min(best, time.perf_counter() - t0)
-        print(f"{name:<28} {best:>9.3f} {limit:>10.1f}  {'PASS' if best < limit else 'MISS'}")
+        print(f"{name:<28} {best:>9.3f} {limit:>10.1f}  {'PASS' if best < limit else 'MISS'}"
+              + (f"  ({fn.message})" if hasattr(fn, "message") else ""))
     print(f"load average after: {' '.join(f'{x:.2f}' for x in os.getloadavg())}")
 
 
