@@ -48,6 +48,13 @@ def _within(r, tol, scale) -> bool:
     return all(abs(a) <= tol * b for a, b in zip(r.tolist(), scale.tolist()))
 
 
+def _one_by_one(J, r) -> bool:
+    """Whether the 1 x 1 least-squares step may be taken in closed form: J finite and nonzero, r finite (else
+    `np.linalg.lstsq` decides: rank 0, or its error)."""
+    j, v = float(J[0, 0]), float(r[0])
+    return j != 0.0 and math.isfinite(j) and math.isfinite(v)
+
+
 def gauss_newton(g, x, goal, *, max_iter: int, tol: float, weights=None, step_tol: float | None = None,
                  accept=None):
     """Least-change solution of g(x) = 0 near `x` by Gauss-Newton with forward-difference Jacobians.
@@ -90,10 +97,16 @@ def gauss_newton(g, x, goal, *, max_iter: int, tol: float, weights=None, step_to
         if not k:
             break
         J = (G[:, 1:] - r[:, None]) / h
-        if w_move is None:
-            step_s = np.linalg.lstsq(J, -r, rcond=None)[0]
+        if w_move is not None:
+            J = J * w_move
+        if J.shape == (1, 1) and _one_by_one(J, r):
+            # one target, one moving state: LAPACK's least-squares solve of a 1 x 1 system is -r * (1 / J) to
+            # the bit (its SVD is |J| with signs of one); without its microseconds of set-up
+            step_s = np.array([-float(r[0]) * (1.0 / float(J[0, 0]))])
         else:
-            step_s = w_move * np.linalg.lstsq(J * w_move, -r, rcond=None)[0]
+            step_s = np.linalg.lstsq(J, -r, rcond=None)[0]
+        if w_move is not None:
+            step_s = w_move * step_s
         step[move] = step_s
         x = x + step
         if step_tol is not None and _within(step, step_tol, 1.0 + np.abs(x)):
@@ -216,7 +229,8 @@ def _sort_x0(cm, x0: dict):
 
 def _solve_plan(cm, direct: tuple, names: tuple):
     """What the solve for the targets `names` with the states `direct` given needs, from the model alone:
-    (state index, free states, their preferred flags, observed function of the targets). Memoised per model
+    (state index, free states, their preferred flags, observed function of the targets, the free states'
+    rows of the work vector). Memoised per model
     and pair of name tuples."""
     memo = cm._memo.get("initial_plans")
     if memo is None:
@@ -237,7 +251,8 @@ def _solve_plan(cm, direct: tuple, names: tuple):
         variables = cm.runtime.variables
         pref = np.array([bool(variables.get(num.state_names[i]) is not None
                               and variables[num.state_names[i]].prefer_state) for i in free], dtype=bool)
-        plan = memo[key] = (index, free, pref, observed_subset(cm, list(names)))
+        rows = np.arange(num.n_slots)[num.slices()[0]][free]     # the free states' rows of the work vector
+        plan = memo[key] = (index, free, pref, observed_subset(cm, list(names)), rows)
     return plan
 
 
@@ -257,7 +272,7 @@ def initial_state(cm, ev, x0: dict | None, t0: float) -> np.ndarray:
             x[index[k]] = v
         return x
     names = tuple(targets)
-    index, free, pref, obs = _solve_plan(cm, tuple(direct), names)
+    index, free, pref, obs, rows = _solve_plan(cm, tuple(direct), names)
     for k, v in direct.items():
         x[index[k]] = v
     goal = np.array([targets[n] for n in names])
@@ -267,7 +282,7 @@ def initial_state(cm, ev, x0: dict | None, t0: float) -> np.ndarray:
     # without run-time blocks W at a point is fixed apart from the free states: one work matrix per column
     # count, copied and its free-state rows set (the same values work_matrix gives, at less cost)
     bases = None if num.z_names else {}
-    free_rows = np.arange(num.n_slots)[ev.xs][free] if bases is not None else None
+    free_rows = rows if bases is not None else None
 
     seen = {}                       # residuals at the points already evaluated (column 0 of each call)
 
@@ -321,7 +336,8 @@ def initial_state(cm, ev, x0: dict | None, t0: float) -> np.ndarray:
         # (in Python floats: the same comparisons, for the few states a solve has)
         x_start = x[free]
         a, b = xf.tolist(), x_start.tolist()
-        band = 1e-10 * max(1.0, float(np.max(np.abs(xf))))
+        band = 1e-10 * max(1.0, float(np.max(np.abs(xf))) if len(a) > 16 or not all(map(math.isfinite, a))
+                           else max(map(abs, a)))
         tiny = [abs(u - v) <= band for u, v in zip(a, b)]
         if any(t_ and u != v for t_, u, v in zip(tiny, a, b)):
             trial = np.array([v if t_ else u for t_, u, v in zip(tiny, a, b)])

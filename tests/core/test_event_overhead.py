@@ -585,3 +585,17 @@ def test_parameter_terms_follow_the_parameters():
         assert np.array_equal(rb[s], fresh_b[s])
     # the temperature changes the drag, so B is another run
     assert not all(np.array_equal(ra1[s], rb[s]) for s in cm.state_names)
+
+
+def test_one_by_one_step_is_lapacks_least_squares_step():
+    """The initial solve's 1 x 1 step in closed form, -r * (1 / J), is what `np.linalg.lstsq` gives, bit for
+    bit, over twelve decades of J and r and both signs; a zero, infinite or NaN J or r goes to lstsq."""
+    rng = np.random.default_rng(17)
+    for _ in range(5000):
+        J = np.array([[rng.choice([-1.0, 1.0]) * 10.0 ** rng.uniform(-6, 6)]])
+        r = np.array([rng.normal() * 10.0 ** rng.uniform(-12, 6)])
+        assert initial_mod._one_by_one(J, r)
+        want = np.linalg.lstsq(J, -r, rcond=None)[0][0]
+        assert -float(r[0]) * (1.0 / float(J[0, 0])) == want
+    for j, v in ((0.0, 1.0), (np.inf, 1.0), (np.nan, 1.0), (1.0, np.inf), (1.0, np.nan), (-0.0, 2.0)):
+        assert not initial_mod._one_by_one(np.array([[j]]), np.array([v]))
