@@ -12,6 +12,7 @@ import contextlib
 import os
 import shutil
 import signal
+import sys
 import tempfile
 
 import pytest
@@ -22,8 +23,27 @@ _OLD_PYTHONPATH = None
 _ROOT = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
 
 
+def _missing_modules() -> list[str]:
+    """The modules the suite needs that this interpreter cannot import: the package's dependencies (through
+    importing it) and the test extras (pyproject.toml, `.[test]`)."""
+    import importlib
+    missing = []
+    for name in ("acausal", "hypothesis", "xarray", "dask.distributed", "xdist"):
+        try:
+            importlib.import_module(name)
+        except ModuleNotFoundError as exc:
+            missing.append(exc.name or name)
+    return missing
+
+
 def pytest_configure(config):
     global _CACHE_DIR, _OLD_VALUE, _OLD_PYTHONPATH
+    missing = _missing_modules()
+    if missing:
+        # one message instead of an import error per test module
+        raise pytest.UsageError(
+            f"this Python ({sys.executable}) cannot import {', '.join(sorted(set(missing)))}: install the "
+            f"package with its test extras first, as README.md says: pip install -e \".[test]\"")
     _OLD_PYTHONPATH = os.environ.get("PYTHONPATH")
     os.environ["PYTHONPATH"] = os.pathsep.join([_ROOT] + ([_OLD_PYTHONPATH] if _OLD_PYTHONPATH else []))
     _OLD_VALUE = os.environ.get("ACAUSAL_CACHE_DIR")
