@@ -37,12 +37,12 @@ sys.path.insert(0, str(ROOT))
 
 import acausal as ac  # noqa: E402
 from acausal.simulate.bdf import BDF  # noqa: E402
-from acausal.library.rotational import Damper, Fixed, Inertia  # noqa: E402
+from acausal.library.rotational import Inertia  # noqa: E402
 from benchmarks.baselines.coupled_clutches import simulate_coupled_clutches  # noqa: E402
 
 
-def _hybrid_test_module():
-    spec = importlib.util.spec_from_file_location("_test_hybrid", ROOT / "tests" / "core" / "test_hybrid.py")
+def _test_module(name):
+    spec = importlib.util.spec_from_file_location("_" + name, ROOT / "tests" / "core" / f"{name}.py")
     mod = importlib.util.module_from_spec(spec)
     spec.loader.exec_module(mod)
     return mod
@@ -58,7 +58,7 @@ def _one_body_with(component):
 
 def cases():
     """name -> (limit [s] once asserted in a test, prepared callable that must raise/return as expected)."""
-    th = _hybrid_test_module()
+    th = _test_module("test_hybrid")
     flicker = _one_body_with(th.Flicker("flicker"))
     relay = _one_body_with(th.Relay("relay"))
     zeno = th._bouncing(0.5)
@@ -72,13 +72,7 @@ def cases():
             raise AssertionError(f"expected {exc_type.__name__}")
         return run
 
-    stiff = ac.Model("stiff_damped")
-    js = stiff.add(Inertia("j", J=1.0))
-    ds = stiff.add(Damper("d", d=1e28))
-    fs = stiff.add(Fixed("f"))
-    stiff.connect(js.flange_a, ds.flange_a)
-    stiff.connect(ds.flange_b, fs.flange)
-    stiff = ac.compile_model(stiff)
+    stiff = _test_module("test_errors").stiff_damped_model()
 
     def stalled(jit):
         def run():

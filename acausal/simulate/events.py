@@ -21,7 +21,7 @@ from .evaluator import time_event_times
 from .compiled import _ProcessLocal, _canonical
 from .initial import gauss_newton, observed_subset
 from .jit import JitSegments
-from .modes import active_guards, decide, keeps, mode_history, relation_values, rest_candidate
+from .modes import active_guards, decide, keeps, mode_history, relation_value, relation_values, rest_candidate
 from .results import Event
 from .segment import STALL_STEPS, SegmentResult, stalled
 
@@ -390,8 +390,8 @@ class HybridRunner:
 
     def _relations_few(self, g, d, new, skip, num):
         """`_relations` in Python floats, for the few relations most models have (numpy's elementwise calls
-        cost microseconds each on arrays of a few elements): the same comparisons, element by element, as
-        `modes.relation_value` makes them and the array path makes them (NaN included)."""
+        cost microseconds each on arrays of a few elements): `modes.relation_value` element by element, the
+        comparisons the array path makes (NaN included)."""
         g = g.tolist()
         scale = self._gscale.tolist() if isinstance(self._gscale, np.ndarray) else list(self._gscale)
         grown = [a if a > s_ else s_ for a, s_ in zip(map(abs, g), scale)]      # NaN: the old scale
@@ -403,15 +403,8 @@ class HybridRunner:
         strict = num.relation_strict if init else None
         for i, (gi, si) in enumerate(zip(g, grown)):
             cur = float(d[slots[i]])
-            if i == skip:
-                v = cur
-            elif init:
-                v = 1.0 if gi < 0 else 0.0 if gi > 0 else (0.0 if strict[i] else 1.0)
-            elif abs(gi) <= 1e-12 * si:
-                v = cur
-            else:
-                v = 1.0 if gi < 0 else 0.0 if gi > 0 else cur
-            new[slots[i]] = v
+            new[slots[i]] = cur if i == skip else relation_value(gi, cur, init and strict[i], initial=init,
+                                                                   scale=si)
         return new
 
     def _decide(self, t, x, d, initial: bool, fired=None):

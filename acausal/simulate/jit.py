@@ -337,6 +337,18 @@ class JitSegments:
             self._jac = memo["jacobian"] = (jac, sj, rows, cols, np.asarray(group, dtype=np.int64), int(n_groups))
         return self._jac
 
+    def _after_full(self, T, Y, te, steps, t0, t, t1, method, max_step):
+        """A kernel returned FULL after `steps` steps of the segment from t0 (reaching t, on its way to t1): the
+        output arrays to call it again with (twice the rows when it records every step; with output times
+        their rows are all there already), or None when the segment is stalled (`segment.stalled`; the
+        reason is kept for the failure message)."""
+        self._stall = stalled(steps, t0, t, t1, method, max_step)
+        if self._stall:
+            return None
+        if te.size:
+            return T, Y
+        return np.concatenate([T, np.empty(T.size)]), np.concatenate([Y, np.empty(Y.shape)])
+
     def _bdf_kernel(self, t_span, y0, rtol, atol, max_step, guards, t_eval):
         K = _bdf_kernels()
         jac, sj, jrows, jcols, jgroup, n_groups = self._jacobian()
@@ -365,13 +377,11 @@ class JitSegments:
                 float(max_step), jac, sj, jrows, jcols, jgroup, n_groups, S, D, J, M, piv, nz, cnt, C,
                 gk, gv0, gz, gdir, g_old, te, te_i, T, Y, n_out, y_end, t_hit)
             if status == K.FULL:
-                self._stall = stalled(int(C[K.C_STEPS]), t0, t, t1, "BDF", max_step)
-                if self._stall:
+                grown = self._after_full(T, Y, te, int(C[K.C_STEPS]), t0, t, t1, "BDF", max_step)
+                if grown is None:
                     status = K.TOO_SMALL
                     break
-                if not te.size:
-                    T = np.concatenate([T, np.empty(T.size)])
-                    Y = np.concatenate([Y, np.empty(Y.shape)])
+                T, Y = grown
                 continue
             break
         if status == K.UNSOLVED:
@@ -423,13 +433,11 @@ class JitSegments:
             nfev += f
             nsteps += s
             if status == K.FULL:
-                self._stall = stalled(nsteps, t0, t, t1, "RK45", max_step)
-                if self._stall:
+                grown = self._after_full(T, Y, te, nsteps, t0, t, t1, "RK45", max_step)
+                if grown is None:
                     status = K.TOO_SMALL
                     break
-                if not te.size:
-                    T = np.concatenate([T, np.empty(T.size)])
-                    Y = np.concatenate([Y, np.empty(Y.shape)])
+                T, Y = grown
                 y = y_end.copy()
                 continue
             break

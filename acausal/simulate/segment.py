@@ -27,6 +27,9 @@ from .crossings import first_crossing, guard_vector
 
 _EPS = np.finfo(float).eps
 
+SAFETY, MIN_FACTOR, MAX_FACTOR = 0.9, 0.2, 10.0
+_EXPONENT = -1.0 / 5.0                     # -1 / (error estimator order + 1)
+
 #: A segment is given up as stalled when, after STALL_STEPS steps, the rate it advances at would need more than
 #: STALL_PROJECTED steps to reach its end: an explicit method held at its stability limit by a stiff model (a
 #: damper of 1e30 N*m*s/rad takes steps of ~1e-30 s) would otherwise run, and fill memory, for ever.
@@ -47,8 +50,7 @@ def stalled(steps: int, t0: float, t: float, t1: float, method: str = "RK45",
         return None
     return (f"{method} took {steps} steps of {done / steps:.3g} s on average from t = {t0:.9g} s to {t:.9g} s; at "
             f"that rate reaching t = {t1:.9g} s needs {projected:.3g} steps")
-SAFETY, MIN_FACTOR, MAX_FACTOR = 0.9, 0.2, 10.0
-_EXPONENT = -1.0 / 5.0                     # -1 / (error estimator order + 1)
+
 
 # Dormand-Prince 5(4), as scipy.integrate.RK45 states it
 C = np.array([0, 1 / 5, 3 / 10, 4 / 5, 8 / 9, 1])

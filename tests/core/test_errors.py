@@ -460,9 +460,9 @@ def test_bad_simulation_options_are_model_errors_naming_the_option(kw, text):
 
 
 # -- an explicit method held at its stability limit ----------------------------------------------------------
-@pytest.fixture(scope="module")
-def stiff_damped():
-    """An inertia on a damper of 1e28 N*m*s/rad: RK45's stable step is ~3e-28 s (|h*lambda| < 3.3)."""
+def stiff_damped_model():
+    """An inertia on a damper of 1e28 N*m*s/rad: RK45's stable step is ~3e-28 s (|h*lambda| < 3.3). Also
+    timed by benchmarks/failure_paths.py."""
     m = ac.Model("stiff_damped")
     j = m.add(Inertia("j", J=1.0))
     d = m.add(Damper("d", d=1e28))
@@ -470,6 +470,11 @@ def stiff_damped():
     m.connect(j.flange_a, d.flange_a)
     m.connect(d.flange_b, f.flange)
     return compile_(m)
+
+
+@pytest.fixture(scope="module")
+def stiff_damped():
+    return stiff_damped_model()
 
 
 @pytest.mark.parametrize("how", ["kernel", "kernel_t_eval", "python", "scipy_class"])
