@@ -28,8 +28,8 @@ CasADi graph of the compiled path) and a second one ("sim2", warm); B4 also "bes
 `BEST_OF` further warm calls in the process (the figure least disturbed by other jobs on the machine).
 Ratios are acausal / CasADi (B1) and acausal / numpy (B4). At the end the real-time factor (simulated time /
 warm wall time) of every bundled model (`acausal.models.*` RUN settings) with the default method and with
-method="compiled": of the second call in the process, and of the best of up to `BEST_OF` further warm calls
-(as many as fit in about 2 s).
+method="compiled": of the second call in the process, and the median and the best of up to `BEST_OF` further
+warm calls (as many as fit in about 2 s).
 
 ``--quick``: one process per figure, N = 10 and 100 only, B4, no bundled models. ``--model-repeat``:
 processes per bundled-model figure (default 1). ``--only NAME ...``: the bundled models to time. The full
@@ -279,6 +279,16 @@ def b4_numpy():
     return {"build": build, "sim1": sim1, "sim2": sim2, "best": best, "w1": y[0], "w2": y[1], "switches": switches}
 
 
+def _walls(run, k):
+    """The wall times of `k` warm calls of run()."""
+    out = []
+    for _ in range(k):
+        t0 = time.perf_counter()
+        run()
+        out.append(time.perf_counter() - t0)
+    return out
+
+
 def _best_of(run, k=None):
     """The least wall time of `k` further warm calls of run() (default `BEST_OF`): the figure least disturbed by
     whatever else the machine is doing."""
@@ -326,8 +336,9 @@ def model_rtf(modname, method):
     res = ac.simulate(cm, t_end, **opts)
     wall = time.perf_counter() - t0
     span = t_end - opts.get("t_start", 0.0)
-    best = _best_of(lambda: ac.simulate(cm, t_end, **opts), max(1, min(BEST_OF, int(2.0 / max(wall, 1e-3)))))
-    return {"rtf": span / wall, "wall": wall, "rtf_best": span / min(best, wall), "method": res.stats["method"],
+    walls = _walls(lambda: ac.simulate(cm, t_end, **opts), max(1, min(BEST_OF, int(2.0 / max(wall, 1e-3)))))
+    return {"rtf": span / wall, "wall": wall, "rtf_best": span / min(min(walls), wall),
+            "rtf_median": span / float(np.median(walls)), "warm_calls": len(walls), "method": res.stats["method"],
             "fallback": res.stats.get("compiled_fallback")}
 
 
@@ -452,7 +463,8 @@ def main(argv=None):
                     print(f"  {short:36s} {method:9s}          -   (does not apply: {r['fallback']})")
                     continue
                 print(f"  {short:36s} {method:9s} {r['rtf']:10.3g}x   (wall {r['wall']:.4f} s, {r['method']}; "
-                      f"best of warm calls {r['rtf_best']:.3g}x)")
+                      f"{r['warm_calls']} further warm calls: median {r['rtf_median']:.3g}x, "
+                      f"best {r['rtf_best']:.3g}x)")
     return results
 
 

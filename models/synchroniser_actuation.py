@@ -31,7 +31,9 @@ SCHEDULE = {
     "fill_b": (0.30, 0.60), "vent_a": (0.30, 0.60),      # shift through neutral to -s (gear B)
 }
 
-RUN = dict(t_end=0.75, method="BDF", rtol=1e-6, max_step=1e-3,
+# No max_step: the events are time events, and without a step limit BDF takes 1410 steps instead of 1971 with
+# end-state and trajectory errors no larger (`benchmarks/run_settings.py --models synchroniser_actuation`).
+RUN = dict(t_end=0.75, method="BDF", rtol=1e-6,
            plot=[["sequencer.u", "fill_a.u", "fill_b.u"],
                  ["sequencer.y", "fill_a.y", "vent_a.y", "fill_b.y", "vent_b.y"],
                  ["gallery.p", "shift.chamber_a.p", "shift.chamber_b.p"],

@@ -4,6 +4,8 @@ steps scipy's BDF takes on the same compiled model."""
 import importlib.util
 from pathlib import Path
 
+import pytest
+
 ROOT = Path(__file__).resolve().parents[1]
 
 
@@ -112,7 +114,38 @@ def test_run_settings_script_on_msl_first(capsys):
     assert labels[0] == "RUN" and len(labels) == len(set(labels)) >= 4
     assert {lab.split()[0] for lab in labels[1:]} == {"RK45", "BDF"}
     assert all(r["err"] < 1e-4 and r["event_dev"] == 0.0 and r["steps"] > 0 for r in rows)
+    # the trajectory error is over the whole run, so it is at least the end-state error
+    assert all(r["err"] <= r["traj"] < 1e-3 for r in rows)
     assert "msl.first" in capsys.readouterr().out
+
+
+def test_run_settings_looser_tolerances(capsys):
+    """--rtols adds RUN at each rtol (atol scaled with it). On msl.first RUN's max_step (1e-3 s, 1 s) sets every
+    step, so a looser rtol takes the same steps to the same result, and the rule keeps RUN."""
+    rs = _load("run_settings")
+    opts = dict(rs.settings({"rtol": 1e-8, "atol": 1e-10, "max_step": 1e-3}, [1e-4]))["RUN rtol=0.0001"]
+    assert opts["rtol"] == 1e-4 and opts["atol"] == pytest.approx(1e-6)
+    rows = rs.main(["--models", "msl.first", "--repeat", "1", "--points", "201", "--rtols", "1e-4"])
+    loose = next(r for r in rows if r["setting"] == "RUN rtol=0.0001")
+    assert loose["steps"] == rows[0]["steps"] == 1001 and loose["err"] == rows[0]["err"]
+    assert "msl.first              the rule chooses: RUN\n" in capsys.readouterr().out
+
+
+def test_run_settings_rule():
+    """The rule by hand: no larger errors, the reference's events, at least 5 % less CPU time; else RUN."""
+    choice = _load("run_settings").choice
+    row = lambda name, cpu, err=1e-6, traj=1e-5, dev=0.0: dict(setting=name, cpu=cpu, err=err, traj=traj,  # noqa: E731
+                                                           event_dev=dev, steps=0)
+    run = row("RUN", 1.0)
+    assert choice([run, row("a", 0.96)])["setting"] == "RUN"                  # within the 5 % margin
+    assert choice([run, row("a", 0.9), row("b", 0.8)])["setting"] == "b"
+    assert choice([run, row("a", 0.5, err=2e-6)])["setting"] == "RUN"         # larger end-state error
+    assert choice([run, row("a", 0.5, traj=2e-5)])["setting"] == "RUN"        # larger trajectory error
+    assert choice([run, row("a", 0.5, dev=None)])["setting"] == "RUN"         # other events
+    assert choice([run, row("a", 0.5, err=1e-7, traj=1e-6), row("b", 0.4, traj=3e-5)])["setting"] == "a"
+    same_steps = dict(row("RUN rtol=0.001", 0.5), steps=100)
+    assert choice([dict(run, steps=100), same_steps])["setting"] == "RUN"   # the same steps: the same result
+    assert choice([dict(run, steps=100), dict(same_steps, steps=90)])["setting"] == "RUN rtol=0.001"
 
 
 def test_event_overhead_instants_on_b4(capsys):

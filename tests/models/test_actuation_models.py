@@ -129,8 +129,16 @@ def test_unknown_scenario_or_command_kind():
 # -- synchroniser actuation ---------------------------------------------------------------------------
 @pytest.fixture(scope="module")
 def shift():
+    """RUN's settings, output every 1 ms (RUN has no step limit: in the hold phases a step spans up to 0.16 s)."""
     cm = ac.compile_model(sa.model())
-    return ac.simulate(cm, **run_settings(sa, t_end=0.75))
+    return ac.simulate(cm, **run_settings(sa, t_end=0.75, n_points=751))
+
+
+def window(t, lo, hi):
+    """The output rows in (lo, hi), at least one per 2 ms of it (so that a test over them cannot pass empty)."""
+    inside = (t > lo) & (t < hi)
+    assert inside.sum() >= (hi - lo) / 2e-3
+    return inside
 
 
 def test_solenoids_switch_after_their_exact_delays(shift):
@@ -160,19 +168,19 @@ def test_fork_speed_is_limited_by_the_three_orifices_in_series(shift):
     q = brentq(lambda q: 3 * rho * q ** 2 / (2 * v.Cd ** 2 * v.A_max ** 2) + sc.d * q / sc.A_a ** 2
                - P.line_pressure, 0.0, 1e-3)
     t, vel = unique(shift, "shift.piston.v")
-    cruising = (t > 0.08) & (t < 0.12)
+    cruising = window(t, 0.08, 0.12)
     assert np.all(np.abs(vel[cruising] - q / sc.A_a) <= 1e-3 * q / sc.A_a)
-    cruising_back = (t > 0.40) & (t < 0.45)
+    cruising_back = window(t, 0.40, 0.45)
     assert np.all(np.abs(vel[cruising_back] + q / sc.A_b) <= 1e-3 * q / sc.A_b)
 
 
 def test_trapped_oil_holds_the_fork(shift):
     t, pa, pb = unique(shift, "shift.chamber_a.p", "shift.chamber_b.p")
-    hold = (t > 0.23) & (t < 0.30)                                           # all four valves closed
+    hold = window(t, 0.23, 0.30)                                             # all four valves closed
     assert np.ptp(pa[hold]) <= 1e-6 * P.line_pressure
     assert pa[hold][0] == pytest.approx(P.line_pressure, rel=1e-3)           # pushed against the stop at line p
     assert np.max(np.abs(pb[hold])) <= 1e-3 * P.line_pressure               # vented side at tank pressure
-    end = t > 0.72                                                           # sequencer off: the gallery vents
+    end = window(t, 0.72, 0.75)                                              # sequencer off: the gallery vents
     assert np.max(np.abs(unique(shift, "gallery.p")[1][end])) <= 1e-3 * P.line_pressure
 
 
