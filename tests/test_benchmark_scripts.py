@@ -158,3 +158,30 @@ def test_event_overhead_instants_on_b4(capsys):
     assert counts["instants"] == 7 and counts["mode guard"] == 7
     assert counts["time events"] == counts["relation (no mode change)"] == counts["relation (mode change)"] == 0
     assert counts["relations"] == 0 and counts["hybrid components"] == 1
+
+
+def test_step_bounds_script_on_msl_first(capsys):
+    """msl.first: RUN's max_step sets its steps; the oscillation the script lists is the one of the hand-built
+    two-inertia system (motor and gear reflected: 0.1 * 10**2 + 2 kg m**2 on the damper d = 10 to ground,
+    spring c = 1e4 to the 2 kg m**2 load), from the companion matrix of M s**2 + C s + K."""
+    import numpy as np
+
+    import acausal as ac
+    from acausal.models.msl import first
+
+    sb = _load("step_bounds")
+    assert sb.main(["--models", "msl.first"]) == 0
+    out = capsys.readouterr().out
+    assert "msl.first: RK45, rtol 1e-08, max_step 0.001: 1001 steps" in out
+    assert "100 % of RUN's steps are max_step long" in out
+    M, C = np.diag([12.0, 2.0]), np.diag([10.0, 0.0])
+    K = 1e4 * np.array([[1.0, -1.0], [-1.0, 1.0]])
+    A = np.block([[np.zeros((2, 2)), np.eye(2)], [-np.linalg.solve(M, K), -np.linalg.solve(M, C)]])
+    lam = max(np.linalg.eigvals(A), key=lambda v: v.imag)
+    cm = ac.compile_model(first.model())
+    res = ac.simulate(cm, 1.0, **{k: v for k, v in first.RUN.items() if k not in ("t_end", "plot")})
+    modes = sb.modes_at(cm, res, 0.5)
+    osc = [m for m in modes if m[1] > 0]
+    assert len(osc) == 1
+    assert osc[0][0] == pytest.approx(lam, rel=1e-9)
+    assert osc[0][2] == pytest.approx(-lam.real / abs(lam), rel=1e-9)
