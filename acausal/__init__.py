@@ -16,9 +16,10 @@ from pathlib import Path as _Path
 
 class _CheckoutFinder(_abc.MetaPathFinder):
     """`acausal.library` and `acausal.models` live in `library/` and `models/` at the repository root
-    (pyproject's package-dir); an installed package maps them. This finder, last on `sys.meta_path`, maps
-    them from a source checkout when nothing else does: `python -m pytest` at the root of a checkout whose
-    editable install points elsewhere (another clone, since moved or removed) still finds them."""
+    (pyproject's package-dir); an installed package maps them. When `acausal` itself is imported from a
+    source checkout, this finder, first on `sys.meta_path`, maps them from the same checkout: `python -m
+    pytest` at the root of a clone whose environment has an editable install of another clone (or of one
+    since moved or removed) gets this clone's library and models, never the other's beside this one's core."""
 
     def __init__(self, dirs: dict):
         self.dirs = dirs
@@ -35,7 +36,7 @@ def _map_checkout():
     dirs = {f"{__name__}.{n}": root / n for n in ("library", "models")}
     if (root / "pyproject.toml").is_file() and all((d / "__init__.py").is_file() for d in dirs.values()) \
             and not any(isinstance(f, _CheckoutFinder) for f in _sys.meta_path):
-        _sys.meta_path.append(_CheckoutFinder(dirs))
+        _sys.meta_path.insert(0, _CheckoutFinder(dirs))
 
 
 _map_checkout()

@@ -24,7 +24,8 @@ split into numba's import, the first call of the kernels (numba's load of their 
 (after a garbage collection, so that the imports' garbage is not collected inside the timed call).
 
 To compare two versions of the library on one machine, run this script from each checkout in turn (it
-imports acausal from the checkout it is in), alternating, so that both see the same load.
+imports acausal from the checkout it is in; for a checkout from before session 12 beside an editable install
+of another clone, through `benchmarks/in_checkout.py`), alternating, so that both see the same load.
 """
 
 from __future__ import annotations

@@ -8,7 +8,10 @@ Per model (`acausal.models.NAME`, `model()`, compiled cold into a fresh cache di
 settings): a short hash of its relation texts (in their order, which numbers them), of its time events, of its
 state names, of the output times and of every state at every output point, with the numbers of steps and
 events and the CPU time of the compile and of the first simulation. To compare two versions of the library,
-run the script from each checkout (it imports acausal from the checkout it is in), then `--compare`.
+run the script from each checkout (it imports acausal from the checkout it is in), then `--compare`. For
+a checkout from before session 12 in an environment with an editable install of another clone, run it
+through `benchmarks/in_checkout.py CHECKOUT CHECKOUT/benchmarks/fingerprint.py --out ...`: such a checkout
+would take `acausal.library` and `acausal.models` from the installed clone.
 """
 
 from __future__ import annotations
