@@ -47,11 +47,6 @@ def settings(run: dict, rtols=()) -> list:
     RUN with each of `rtols` instead of its rtol (atol scaled with it: the trade-off, shown, never chosen
     unless its errors are no worse)."""
     out = [("RUN", dict(run))]
-    for r in rtols:
-        o = dict(run, rtol=r)
-        if run.get("atol") is not None:
-            o["atol"] = np.asarray(run["atol"]) * (r / run.get("rtol", 1e-6))
-        out.append((f"RUN rtol={r:g}", o))
     for method in ("RK45", "BDF"):
         for ms in (run.get("max_step", np.inf), np.inf):
             if method == run.get("method", "RK45") and ms == run.get("max_step", np.inf):
@@ -60,7 +55,12 @@ def settings(run: dict, rtols=()) -> list:
             if any(lab == label for lab, _ in out):         # RUN without max_step: one setting, not two
                 continue
             out.append((label, dict(run, method=method, max_step=ms)))
-    return out[:1] + out[1 + len(rtols):] + out[1:1 + len(rtols)]
+    for r in rtols:
+        o = dict(run, rtol=r)
+        if run.get("atol") is not None:
+            o["atol"] = np.asarray(run["atol"]) * (r / run.get("rtol", 1e-6))
+        out.append((f"RUN rtol={r:g}", o))
+    return out
 
 
 def _trajectory_error(cm, t_end, opts, ref_grid, grid):
