@@ -542,7 +542,8 @@ class HybridRunner:
                 if self._settled is not None:       # where it was taken: the next segment's start can use it
                     self._settled_key = (t, float(self.ev.W[1]), x.tobytes(), d.tobytes())
                 return d, x, changes
-            toggled.update(np.flatnonzero(new_d[self._rel_slots] != d[self._rel_slots]).tolist())
+            if self.n_rel:
+                toggled.update(np.flatnonzero(new_d[self._rel_slots] != d[self._rel_slots]).tolist())
             d = new_d
             initial = False
         comps = sorted({c.component for c in changes[-2 * len(self.hybrid):]})
@@ -984,7 +985,10 @@ class HybridRunner:
             return None
         t_hit = float(sol.t_events[k][0])
         ts, ys = np.asarray(sol.t), np.asarray(sol.y)
-        for i in range(ys.shape[1] if ys.ndim == 2 else 0):
+        n_pts = ys.shape[1] if ys.ndim == 2 else 0
+        # the segment's first point is its start (t, x) when every step is output: its value was read above
+        first = 1 if n_pts and ts[0] == t and np.array_equal(ys[:, 0], x) else 0
+        for i in range(first, n_pts):
             if ts[i] > t_hit:
                 break
             if abs(self.ev.full(float(ts[i]), ys[:, i])[slot]) > band:

@@ -24,6 +24,7 @@ from Python: the implicit methods' right-hand side on models with torn loops.
 from __future__ import annotations
 
 import ctypes
+import math
 import os
 
 import numpy as np
@@ -60,8 +61,18 @@ def _bdf_kernels():
 
 
 def _is_bdf(method) -> bool:
-    from .bdf import BDF
-    return method == "BDF" or method is BDF
+    return method == "BDF" or method is _bdf_class()
+
+
+_BDF_CLASS = None
+
+
+def _bdf_class():
+    global _BDF_CLASS
+    if _BDF_CLASS is None:
+        from .bdf import BDF
+        _BDF_CLASS = BDF
+    return _BDF_CLASS
 
 
 def numba_available() -> bool:
@@ -220,7 +231,7 @@ def _capacity(t0, t1, max_step) -> int:
     kernel whose rows run out returns, and is called again with twice as many), at least 512, at most
     65536."""
     span = abs(float(t1) - float(t0))
-    if not (max_step > 0 and np.isfinite(max_step)) or span == 0.0:
+    if not (max_step > 0 and math.isfinite(max_step)) or span == 0.0:
         return 512
     return int(min(max(512.0, 2.0 * span / float(max_step) + 2.0), 65536.0))
 
