@@ -10,6 +10,7 @@ passes and their IR) <- `simulate` (run time) <- `analysis` (linearisation, moda
 
 import importlib.abc as _abc
 import importlib.util as _util
+import os as _os
 import sys as _sys
 from pathlib import Path as _Path
 
@@ -21,22 +22,31 @@ class _CheckoutFinder(_abc.MetaPathFinder):
     pytest` at the root of a clone whose environment has an editable install of another clone (or of one
     since moved or removed) gets this clone's library and models, never the other's beside this one's core."""
 
-    def __init__(self, dirs: dict):
+    def __init__(self, package: _Path, dirs: dict):
+        self.package = str(package)
         self.dirs = dirs
 
     def find_spec(self, name, path=None, target=None):
         d = self.dirs.get(name)
-        if d is None:
+        if d is None or path is None:
+            return None
+        # only below this checkout's `acausal` (the parent's __path__): another copy of the package imported
+        # later in the process (its modules purged) keeps its own library and models
+        if not any(_os.path.realpath(p) == self.package for p in path):
             return None
         return _util.spec_from_file_location(name, d / "__init__.py", submodule_search_locations=[str(d)])
 
 
 def _map_checkout():
-    root = _Path(__file__).resolve().parent.parent
+    package = _Path(__file__).resolve().parent
+    root = package.parent
     dirs = {f"{__name__}.{n}": root / n for n in ("library", "models")}
+    # a checkout: pyproject.toml, library/ and models/ beside the package, none inside it (an installed
+    # package holds its library and models inside)
     if (root / "pyproject.toml").is_file() and all((d / "__init__.py").is_file() for d in dirs.values()) \
-            and not any(isinstance(f, _CheckoutFinder) for f in _sys.meta_path):
-        _sys.meta_path.insert(0, _CheckoutFinder(dirs))
+            and not any((package / n).exists() for n in ("library", "models")) \
+            and not any(isinstance(f, _CheckoutFinder) and f.package == str(package) for f in _sys.meta_path):
+        _sys.meta_path.insert(0, _CheckoutFinder(package, dirs))
 
 
 _map_checkout()

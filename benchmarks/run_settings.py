@@ -13,7 +13,8 @@ output times, each run's own dense output there, the largest |difference| over m
 |value|)), the number of events and the largest difference of the event instants from the reference's (or
 "count" when the events differ in number). Used to choose a model's RUN method and max_step: the fastest
 setting whose end-state and trajectory errors are no worse than the RUN setting's, whose events are the
-reference's and which saves at least 5 % of RUN's CPU time (`choice`; it prints its choice per model).
+reference's (as many, instants within 1e-9 s or RUN's deviation) and which saves at least 5 % of RUN's CPU
+time (`choice`; it prints its choice per model).
 ``--rtols``: RUN at other rtol values too (atol scaled with rtol), to show what a looser tolerance would buy.
 """
 
@@ -75,7 +76,8 @@ def _on_grid(res, grid):
     """Row of each output time in a result (an event's instant is output twice, before and after it: the row
     after)."""
     rows = np.searchsorted(res.t, grid, side="right") - 1
-    assert np.array_equal(res.t[rows], grid), "output times are not the grid's"
+    if not np.array_equal(res.t[rows], grid):
+        raise RuntimeError("run_settings: a result's output times are not the grid's")
     return rows
 
 
@@ -127,17 +129,23 @@ def main(argv=None):
 #: A setting replaces RUN only when it takes at least this much less CPU time (repeated timings of one setting
 #: on this machine differ by a few per cent)
 MARGIN = 0.05
+#: Event instants that differ from the reference's by no more than this [s] count as the reference's
+EVENT_TOL = 1e-9
 
 
 def choice(rows: list) -> dict:
     """The fastest setting whose end-state and trajectory errors are no worse than RUN's (rows[0]), whose events
-    are the reference's in number and which takes at least `MARGIN` less CPU time than RUN; else RUN. RUN at
-    another rtol that takes RUN's steps (max_step sets them all) computes the same: its time differs only by
-    noise, so it is not taken."""
+    are the reference's (as many, each instant within `EVENT_TOL` of it or no farther than RUN's) and which
+    takes at least `MARGIN` less CPU time than RUN; else RUN. A setting with RUN's steps and errors (max_step
+    sets every step, or a method and limit that come to the same) computes the same numbers: its time
+    differs only by noise, so it is not taken."""
     run = rows[0]
+    if run["event_dev"] is None:
+        return run                         # RUN's own events are not the reference's: nothing to compare
+    ev_tol = max(run["event_dev"], EVENT_TOL)
     ok = [r for r in rows[1:] if r["err"] <= run["err"] and r["traj"] <= run["traj"]
-          and r["event_dev"] is not None and r["cpu"] <= (1.0 - MARGIN) * run["cpu"]
-          and (r["steps"] != run["steps"] or r["setting"].split()[0] != "RUN")]
+          and r["event_dev"] is not None and r["event_dev"] <= ev_tol and r["cpu"] <= (1.0 - MARGIN) * run["cpu"]
+          and (r["steps"], r["err"], r["traj"]) != (run["steps"], run["err"], run["traj"])]
     return min(ok, key=lambda r: r["cpu"]) if ok else run
 
 

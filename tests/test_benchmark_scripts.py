@@ -136,16 +136,19 @@ def test_run_settings_rule():
     choice = _load("run_settings").choice
     row = lambda name, cpu, err=1e-6, traj=1e-5, dev=0.0: dict(setting=name, cpu=cpu, err=err, traj=traj,  # noqa: E731
                                                            event_dev=dev, steps=0)
-    run = row("RUN", 1.0)
+    run = dict(row("RUN", 1.0), steps=100)                                  # (the others take 0 steps)
     assert choice([run, row("a", 0.96)])["setting"] == "RUN"                  # within the 5 % margin
     assert choice([run, row("a", 0.9), row("b", 0.8)])["setting"] == "b"
     assert choice([run, row("a", 0.5, err=2e-6)])["setting"] == "RUN"         # larger end-state error
     assert choice([run, row("a", 0.5, traj=2e-5)])["setting"] == "RUN"        # larger trajectory error
     assert choice([run, row("a", 0.5, dev=None)])["setting"] == "RUN"         # other events
+    assert choice([run, row("a", 0.5, dev=1e-6)])["setting"] == "RUN"         # events moved by 1 us
+    assert choice([dict(run, event_dev=2e-6), row("a", 0.5, dev=1e-6)])["setting"] == "a"   # less than RUN's
     assert choice([run, row("a", 0.5, err=1e-7, traj=1e-6), row("b", 0.4, traj=3e-5)])["setting"] == "a"
-    same_steps = dict(row("RUN rtol=0.001", 0.5), steps=100)
-    assert choice([dict(run, steps=100), same_steps])["setting"] == "RUN"   # the same steps: the same result
-    assert choice([dict(run, steps=100), dict(same_steps, steps=90)])["setting"] == "RUN rtol=0.001"
+    same = dict(row("RUN rtol=0.001", 0.5), steps=100)
+    assert choice([dict(run, steps=100), same])["setting"] == "RUN"     # RUN's steps and errors: the same result
+    assert choice([dict(run, steps=100), dict(same, setting="BDF max_step=inf")])["setting"] == "RUN"
+    assert choice([dict(run, steps=100), dict(same, steps=90)])["setting"] == "RUN rtol=0.001"
 
 
 def test_event_overhead_instants_on_b4(capsys):

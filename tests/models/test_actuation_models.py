@@ -135,8 +135,8 @@ def shift():
 
 
 def window(t, lo, hi):
-    """The output rows in (lo, hi), at least one per 2 ms of it (so that a test over them cannot pass empty)."""
-    inside = (t > lo) & (t < hi)
+    """The output rows in (lo, hi], at least one per 2 ms of it (so that a test over them cannot pass empty)."""
+    inside = (t > lo) & (t <= hi)
     assert inside.sum() >= (hi - lo) / 2e-3
     return inside
 
