@@ -29,7 +29,7 @@ import numpy as np
 from numba import njit
 
 from ._jit_kernels import (BDF, EVENT, FULL, GRID, REACHED, TOO_SMALL, UNSOLVED, _guard_values, _interp, _scan,
-                           call_llvm, evaluate)
+                           call_llvm, evaluate, make_toggle, record_toggle)
 from .bdf import _ALPHA, _ERROR_CONST, _GAMMA, MAX_FACTOR, MAX_ORDER, MIN_FACTOR, NEWTON_MAXITER
 from .segment import STALL_STEPS
 
@@ -591,6 +591,67 @@ def bdf_segment(W, fin, st, st_k, st_off, st_slots, y0, t0, t_bound, rtol, atol,
     S[S_CURRENT] = 1.0 if current else 0.0
     y_end[:] = y
     return status, n_out, t, fired, teval_i
+
+
+
+@njit(cache=True, error_model="numpy")
+def bdf_segment_toggling(W, fin, st, st_k, st_off, st_slots, y0, t0, bounds, rtol, atol, max_step,
+                         jac, sj, jrows, jcols, jgroup, n_groups, S, D, J, M, piv, nz, cnt, C,
+                         gk, gv0, gz, gdir, g_old, teval, teval_i, T_out, Y_out, n_out, y_end, t_hit,
+                         rel_first, rel_w, grp_lo, grp_hi, tog_row, tog_rel, tog_t, tog_y, tog_full, tog_nfev,
+                         tog_samples, tog_guards, tog_mid, tog_counts, state):
+    """`bdf_segment`, continued past relation crossings and time stops as `_jit_kernels.segment_toggling`
+    continues the RK45 segment: after each toggle the integration starts again from its point as a new BDF
+    segment would (S's fresh-start flag: a new first step of order 1, a new Jacobian). The records are those
+    of `segment_toggling`, with tog_nfev, tog_counts from C (right-hand sides, Jacobians, factorisations
+    since the segment's start; the toggle's own evaluation is the event iteration's and not counted).
+
+    state[0]: toggles made so far, state[3]: the bound the call runs to (an index into bounds); state[1] and
+    state[2] are not used (C counts across calls, and a fresh start writes its own first row). A fresh start
+    that finds the output full returns FULL with the toggle's point in y_end: the caller calls again from it.
+    Returns what `bdf_segment` returns."""
+    n_full = fin[2]
+    out = np.empty(n_full)
+    buf = np.empty(max(fin[3], 1))
+    y = y0.copy()
+    t = t0
+    while True:
+        if S[S_FRESH] != 0.0 and n_out >= T_out.size:
+            y_end[:] = y
+            return FULL, n_out, t, -1, teval_i
+        b = state[3]
+        t_bound = bounds[b]
+        status, n_out, t, fired, teval_i = bdf_segment(W, fin, st, st_k, st_off, st_slots, y, t, t_bound, rtol, atol,
+                                                       max_step, jac, sj, jrows, jcols, jgroup, n_groups, S, D, J,
+                                                       M, piv, nz, cnt, C, gk, gv0, gz, gdir, g_old, teval, teval_i,
+                                                       T_out, Y_out, n_out, y_end, t_hit)
+        k = state[0]
+        if k >= tog_row.size:
+            return status, n_out, t, fired, teval_i
+        if status == EVENT and fired >= rel_first:
+            r = fired - rel_first
+            t_at = t_hit[0]
+            mid = 0.5 * (t_at + t_bound)
+            guarded = False
+        elif status == REACHED and b + 1 < bounds.size:
+            r = -1
+            t_at = t
+            mid = 0.5 * (t_bound + bounds[b + 1])
+            guarded = True
+        else:
+            return status, n_out, t, fired, teval_i
+        if not make_toggle(r, t_at, y_end, mid, W, fin, st, st_k, st_off, st_slots, buf, out, gk, gv0, gz, gdir,
+                           rel_first, rel_w, grp_lo, grp_hi, guarded):
+            return status, n_out, t, fired, teval_i
+        record_toggle(k, r, t_at, y_end, out, mid, n_out, C[C_FEV], t_hit[1], C[C_JEV], C[C_LU], gv0, gz, gdir,
+                      tog_row, tog_rel, tog_t, tog_y, tog_full, tog_nfev, tog_samples, tog_guards, tog_mid,
+                      tog_counts)
+        state[0] = k + 1
+        if r < 0:
+            state[3] = b + 1
+        t = t_at
+        y = y_end.copy()
+        S[S_FRESH] = 1.0
 
 
 from . import _jit_kernels as _kernels_mod, bdf as _bdf_mod, crossings as _crossings, segment as _segment_mod  # noqa: E402

@@ -586,31 +586,125 @@ def segment(W, fin, st, st_k, st_off, st_slots, y0, t0, t_bound, rtol, atol, max
 
 
 @njit(cache=True, error_model="numpy")
-def segment_toggling(W, fin, st, st_k, st_off, st_slots, y0, t0, t_bound, rtol, atol, max_step, h_in,
+def make_toggle(r, t_at, y_at, mid, W, fin, st, st_k, st_off, st_slots, buf, out, gk, gv0, gz, gdir, rel_first,
+                rel_w, grp_lo, grp_hi, guarded):
+    """One toggle inside a kernel call at t_at (state y_at): relation r (its guard is gk[rel_first + r]; its
+    discrete value W[rel_w[r]]) takes its other value, or with r = -1 (a time stop) none does; the time
+    midpoint W[1] becomes `mid`; the point is evaluated into `out`; every guard's start offset (and the
+    toggled relation's value at exactly 0 and direction) is set for the part after it, as
+    `events.HybridRunner._guard_functions` sets them for a segment that starts there with no component just
+    moved. Not made (W restored, the guards untouched, False returned) where the evaluation fails or is not
+    finite, and with `guarded` where the point already lies beyond a guard the part after it would watch:
+    an active mode guard above its round-off band, or a relation whose guard has the other sign than its
+    value (at a time stop the inputs jump; the event loop's iteration, not the kernel, then decides there)."""
+    m = gk.size
+    n_full = fin[2]
+    ws = rel_w[r] if r >= 0 else -1
+    old_value = W[ws] if r >= 0 else 0.0
+    old_mid = W[1]
+    if r >= 0:
+        W[ws] = 1.0 - old_value
+    W[1] = mid
+    ok = evaluate(t_at, y_at, W, fin, st, st_k, st_off, st_slots, buf, out)
+    if ok:
+        for i in range(n_full):
+            if not math.isfinite(out[i]):
+                ok = False
+                break
+    if ok and guarded:
+        for i in range(rel_first):
+            v = out[gk[i]]
+            if v > 0.0:
+                big = 1.0
+                for j in range(grp_lo[i], grp_hi[i]):
+                    if abs(out[j]) > big:
+                        big = abs(out[j])
+                if v > 1e-9 * big:
+                    ok = False
+                    break
+        if ok:
+            for i in range(rel_first, m):
+                s0 = out[gk[i]]
+                side = W[rel_w[i - rel_first]] == 1.0        # (true: its guard below 0)
+                if (side and s0 > 0.0) or (not side and s0 < 0.0):
+                    ok = False
+                    break
+    if not ok:
+        if r >= 0:
+            W[ws] = old_value
+        W[1] = old_mid
+        return False
+    if r >= 0:
+        f = rel_first + r
+        true_side = W[ws] == 1.0
+        gz[f] = -1e-300 if true_side else 1e-300
+        gdir[f] = 1.0 if true_side else -1.0
+    for i in range(rel_first):
+        v = out[gk[i]]
+        v0 = 0.0
+        if v > 0.0:
+            big = 1.0
+            for j in range(grp_lo[i], grp_hi[i]):
+                if abs(out[j]) > big:
+                    big = abs(out[j])
+            if v <= 1e-9 * big:
+                v0 = v
+        gv0[i] = v0
+    for i in range(rel_first, m):
+        s0 = out[gk[i]]
+        side = W[rel_w[i - rel_first]] == 1.0
+        gv0[i] = s0 if ((side and s0 > 0.0) or (not side and s0 < 0.0)) else 0.0
+    return True
+
+
+@njit(cache=True, error_model="numpy")
+def record_toggle(k, r, t_at, y_at, out, mid, row, nfev, samples, jev, nlu, gv0, gz, gdir, tog_row, tog_rel,
+                  tog_t, tog_y, tog_full, tog_nfev, tog_samples, tog_guards, tog_mid, tog_counts):
+    """Toggle k's record (see `segment_toggling`)."""
+    tog_nfev[k] = nfev
+    tog_samples[k] = samples
+    tog_row[k] = row
+    tog_rel[k] = r
+    tog_t[k] = t_at
+    tog_y[k] = y_at
+    tog_full[k] = out
+    tog_mid[k] = mid
+    tog_counts[k, 0] = jev
+    tog_counts[k, 1] = nlu
+    if k < tog_guards.shape[0]:
+        tog_guards[k, 0] = gv0
+        tog_guards[k, 1] = gz
+        tog_guards[k, 2] = gdir
+
+
+@njit(cache=True, error_model="numpy")
+def segment_toggling(W, fin, st, st_k, st_off, st_slots, y0, t0, bounds, rtol, atol, max_step, h_in,
                      gk, gv0, gz, gdir, teval, teval_i, T_out, Y_out, n_out, y_end, t_hit,
                      rel_first, rel_w, grp_lo, grp_hi, tog_row, tog_rel, tog_t, tog_y, tog_full, tog_nfev,
-                     tog_samples, tog_guards, state):
+                     tog_samples, tog_guards, tog_mid, tog_counts, state):
     """`segment`, continued past the crossings of relation guards (guards rel_first, ... of gk; relation k's
-    discrete value is W[rel_w[k]]): at such a crossing the relation takes its other value, the point is
-    evaluated there, and the integration starts again from it as a new segment would (a fresh initial step, the
-    relation's guard watched in its new direction, every guard's start offset computed from that evaluation as
-    `events.HybridRunner._guard_functions` computes it for a segment after a relation event). Each toggle is
-    recorded: tog_row (the output row the next part starts at), tog_rel, tog_t, tog_y (the state), tog_full
-    (the evaluation after the toggle), tog_nfev and tog_samples (right-hand-side calls and inner guard samples
-    before it, counted from the segment's start and t_hit[1]'s value), tog_guards (the guards' start offsets,
-    values at exactly 0 and directions after it, (3, m) per toggle, where tog_guards has rows for it: for
-    tests); the event loop then checks
-    each toggle with its own decisions and keeps the run up to the first it would not have made
-    (`HybridRunner._segment`). At most tog_row.size toggles; a toggle whose point does not evaluate to finite
-    values is not made (the call ends at that crossing, as `segment` does).
+    discrete value is W[rel_w[k]]) and past time stops: the segment runs to bounds[0], then on to bounds[1],
+    and so on (the event loop's time events, the run's end last). At a relation's crossing the relation takes
+    its other value; at a time stop the time midpoint W[1] moves on to the next part's; the point is
+    evaluated there and the integration starts again from it as a new segment would (a fresh initial step,
+    every guard's start offset computed from that evaluation, a toggled relation's guard watched in its new
+    direction: `make_toggle`). A time stop where the point lies beyond a guard (an input jumped) is not
+    passed: the call ends there, as `segment` ends at its bound. Each toggle is recorded (`record_toggle`):
+    tog_row (the output row the next part starts at), tog_rel (the relation, -1 for a time stop), tog_t,
+    tog_y (the state), tog_full (the evaluation after the toggle), tog_nfev and tog_samples (right-hand-side
+    calls and inner guard samples before it, counted from the segment's start and t_hit[1]'s value),
+    tog_guards (the guards' start offsets, values at exactly 0 and directions after it, (3, m) per toggle,
+    where tog_guards has rows for it: for tests), tog_mid (the time midpoint after it), tog_counts (zero
+    here; the BDF kernel's Jacobians and factorisations). The event loop then checks each toggle with its
+    own decisions and keeps the run up to the first it would not have made (`HybridRunner._segment`). At
+    most tog_row.size toggles; a toggle whose point does not evaluate to finite values is not made (the call
+    ends at that crossing or stop, as `segment` does).
 
     state[0]: toggles made so far (in and out), state[1]: 1 when the next part's start row is still to be
     written (the output was full), state[2]: right-hand-side calls of the earlier calls for this segment (a
-    full output ends a call: tog_nfev counts from the segment's start). gz and gdir are changed in place (the
-    caller passes copies).
+    full output ends a call: tog_nfev counts from the segment's start), state[3]: the bound the call runs to
+    (an index into bounds). gv0, gz and gdir are changed in place (the caller passes copies).
     Returns what `segment` returns (the counts summed over the parts)."""
-    n = y0.size
-    m = gk.size
     n_full = fin[2]
     out = np.empty(n_full)
     buf = np.empty(max(fin[3], 1))
@@ -629,61 +723,41 @@ def segment_toggling(W, fin, st, st_k, st_off, st_slots, y0, t0, t_bound, rtol, 
             Y_out[n_out] = y
             n_out += 1
             state[1] = 0
+        b = state[3]
+        t_bound = bounds[b]
         status, n_out, t, h, f, s, fired, teval_i = segment(W, fin, st, st_k, st_off, st_slots, y, t, t_bound, rtol,
                                                              atol, max_step, h, gk, gv0, gz, gdir, teval, teval_i,
                                                              T_out, Y_out, n_out, y_end, t_hit)
         nfev += f
         nsteps += s
         k = state[0]
-        if status != EVENT or fired < rel_first or k >= tog_row.size:
+        if k >= tog_row.size:
             state[2] += nfev
             return status, n_out, t, h, nfev, nsteps, fired, teval_i
-        r = fired - rel_first
-        ws = rel_w[r]
-        old_value, old_mid = W[ws], W[1]
-        W[ws] = 1.0 - old_value
-        W[1] = 0.5 * (t_hit[0] + t_bound)
-        ok = evaluate(t_hit[0], y_end, W, fin, st, st_k, st_off, st_slots, buf, out)
-        if ok:
-            for i in range(n_full):
-                if not math.isfinite(out[i]):
-                    ok = False
-                    break
-        if not ok:
-            W[ws], W[1] = old_value, old_mid
+        if status == EVENT and fired >= rel_first:
+            r = fired - rel_first
+            t_at = t_hit[0]
+            mid = 0.5 * (t_at + t_bound)
+            guarded = False
+        elif status == REACHED and b + 1 < bounds.size:
+            r = -1
+            t_at = t
+            mid = 0.5 * (t_bound + bounds[b + 1])
+            guarded = True
+        else:
             state[2] += nfev
             return status, n_out, t, h, nfev, nsteps, fired, teval_i
-        tog_nfev[k] = state[2] + nfev  # (the evaluation at the toggle is the event iteration's: not counted)
-        tog_samples[k] = t_hit[1]
-        tog_row[k] = n_out
-        tog_rel[k] = r
-        tog_t[k] = t_hit[0]
-        tog_y[k] = y_end
-        tog_full[k] = out
+        if not make_toggle(r, t_at, y_end, mid, W, fin, st, st_k, st_off, st_slots, buf, out, gk, gv0, gz, gdir,
+                           rel_first, rel_w, grp_lo, grp_hi, guarded):
+            state[2] += nfev
+            return status, n_out, t, h, nfev, nsteps, fired, teval_i
+        # (the evaluation at the toggle is the event iteration's: not counted)
+        record_toggle(k, r, t_at, y_end, out, mid, n_out, state[2] + nfev, t_hit[1], 0, 0, gv0, gz, gdir, tog_row,
+                      tog_rel, tog_t, tog_y, tog_full, tog_nfev, tog_samples, tog_guards, tog_mid, tog_counts)
         state[0] = k + 1
-        true_side = W[ws] == 1.0
-        gz[fired] = -1e-300 if true_side else 1e-300
-        gdir[fired] = 1.0 if true_side else -1.0
-        for i in range(rel_first):
-            v = out[gk[i]]
-            v0 = 0.0
-            if v > 0.0:
-                big = 1.0
-                for j in range(grp_lo[i], grp_hi[i]):
-                    if abs(out[j]) > big:
-                        big = abs(out[j])
-                if v <= 1e-9 * big:
-                    v0 = v
-            gv0[i] = v0
-        for i in range(rel_first, m):
-            s0 = out[gk[i]]
-            side = W[rel_w[i - rel_first]] == 1.0
-            gv0[i] = s0 if ((side and s0 > 0.0) or (not side and s0 < 0.0)) else 0.0
-        if k < tog_guards.shape[0]:
-            tog_guards[k, 0] = gv0
-            tog_guards[k, 1] = gz
-            tog_guards[k, 2] = gdir
-        t = t_hit[0]
+        if r < 0:
+            state[3] = b + 1
+        t = t_at
         y = y_end.copy()
         h = 0.0
         state[1] = 1

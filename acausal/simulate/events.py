@@ -20,7 +20,7 @@ from .crossings import LazyDense, first_crossing, guard_vector
 from .evaluator import time_event_times
 from .compiled import _ProcessLocal, _canonical
 from .initial import gauss_newton, observed_subset
-from .jit import JitSegments
+from .jit import JitSegments, _is_bdf
 from .modes import active_guards, decide, keeps, mode_history, relation_value, relation_values, rest_candidate
 from .results import Event
 from .segment import STALL_STEPS, SegmentResult, stalled
@@ -31,7 +31,12 @@ BLOWUP = 1e12          # |state| / nominal beyond which a run is declared to blo
 #: then checks each toggle with its own decisions (`HybridRunner._take_toggles`); False: every crossing ends a
 #: kernel call (the results are the same bit for bit, tests/core/test_kernel_toggles.py)
 KERNEL_TOGGLES = True
+#: the compiled kernels also pass the time stops inside (a time event where no mode or relation changes is
+#: then no kernel call of its own); False: every time stop ends a kernel call (same results bit for bit)
+KERNEL_TIME_STOPS = True
 MAX_KERNEL_TOGGLES = 64          # toggles in one kernel call, at most
+FEW_TOGGLED_RELATIONS = 64      # toggles x relations up to which `_toggled_relations` runs in Python floats
+_NO_STOPS = np.zeros(0)
 RECORD_TOGGLE_GUARDS = False     # the kernel keeps the guard arrays after each toggle (for tests)
 
 
@@ -765,12 +770,16 @@ class HybridRunner:
         if self.hybrid or self.n_rel:
             d, x, _ = self._decide(t0, x, d, True)      # the start modes (recorded in res.modes, not as events)
         stops = list(time_event_times(self.cm, self.p, t0, t1)) + [t1]
+        self._later = self._later_memo = None
         solver = solver_options(self.method, self.cm, ev) + (ev.rhs_function(),)
         t, stop_i = t0, 0
         while t < t1:
             while stop_i < len(stops) and stops[stop_i] <= t:
                 stop_i += 1
             seg_end = stops[stop_i] if stop_i < len(stops) else t1
+            if self._later is None or len(self._later) != len(stops) - stop_i - 1:
+                self._later = stops[stop_i + 1:]      # the time stops after it (`_later_stops`)
+                self._seg_end = seg_end
             t, x, d, fired, tmid = self._segment(t, seg_end, x, d, solver, t0, t1)
             if t >= t1:
                 break
@@ -782,8 +791,9 @@ class HybridRunner:
 
     def _segment(self, t, seg_end, x, d, solver, t0, t1):
         """Integrate one segment (no time event inside) until its end or a guard crossing; record its points.
-        Relations the compiled kernel toggled inside the segment are events of their own, checked and recorded
-        here (`_take_toggles`); the segment's last part then starts at the last of them.
+        Relations the compiled kernel toggled inside the segment, and the time stops after seg_end it passed
+        (`_kernel_toggles`), are events of their own, checked and recorded here (`_take_toggles`); the
+        segment's last part then starts at the last of them.
 
         Returns (time reached, state there, discrete values of the last part, the guard that fired or None,
         the last part's time midpoint)."""
@@ -819,6 +829,10 @@ class HybridRunner:
             hold = self._spurious_crossing(sol, gfuns, d, t, x) if attempt == 0 and sol.status == 1 else None
             if hold is None:
                 break
+        if sol.status == 0 and gfuns.toggle is not None and len(gfuns.toggle[6]) and len(sol.t):
+            t_end = float(sol.t[-1])
+            if t_end < float(gfuns.toggle[6][-1]):     # a kernel call passing time stops ended at one
+                self.segment_solver.refuse(t_end)
         self.solver_njev += int(getattr(sol, "njev", 0) or 0)
         self.solver_nlu += int(getattr(sol, "nlu", 0) or 0)
         if not isinstance(sol.y, np.ndarray) or sol.y.ndim != 2:      # no output point in this segment
@@ -850,19 +864,21 @@ class HybridRunner:
         return t, x, d, fired, tmid
 
     def _take_toggles(self, sol, toggles, gfuns, d, tmid, seg_end):
-        """The relation toggles the compiled kernel made inside a segment (`jit._kernel`), taken in order as
-        the event loop would have taken the events: each is kept when this instant's event iteration would
-        have done nothing but toggle that relation, decided on the kernel's evaluation after the toggle with
-        the event loop's own rules: the relation values from their guards' signs with the round-off scale
-        (`_relations`, for all toggles at once: `_toggled_relations`), every component's `decide` and
-        `rest_candidate` (`_only_toggles`), as the first iteration of `_iterate` and `_decide` run them; then
-        the blow-up check at the crossing, the records of the part before it and of the event point, and the
-        chatter check, as `_segment` and `_event_instant` make them. At the first toggle it would not have
-        made, the kernel's run after that crossing is dropped and the crossing ends the segment (the ordinary
-        event iteration takes it).
+        """The toggles the compiled kernel made inside a segment (`jit.JitSegments._kernel`, `_bdf_kernel`):
+        relation crossings and time stops, taken in order as the event loop would have taken the events: each
+        is kept when this instant's event iteration would have done nothing but toggle that relation (at a
+        time stop: nothing at all), decided on the kernel's evaluation after the toggle with the event loop's
+        own rules: the relation values from their guards' signs with the round-off scale (`_relations`, for
+        all toggles at once: `_toggled_relations`), every component's `decide` and `rest_candidate`
+        (`_only_toggles`), as the first iteration of `_iterate` and `_decide` run them; then the blow-up check
+        at the crossing, the records of the part before it and of the event point (a time stop where nothing
+        changes records none: the next part starts there, as the next segment would), and the chatter check,
+        as `_segment` and `_event_instant` make them. At the first toggle it would not have made, the kernel's
+        run after that toggle is dropped and the crossing or time stop ends the segment (the ordinary event
+        iteration takes it).
 
         Returns (the last part as a segment result, its discrete values, its time midpoint, toggles kept)."""
-        rows, rels, times, states, fulls, nfevs, samples, _, runner = toggles
+        rows, rels, times, states, fulls, nfevs, samples, _, mids, counts, runner = toggles
         names = list(self.ev.num.discrete_names)
         t_all, y_all = sol.t, sol.y
         n_tog = len(rows)
@@ -875,76 +891,128 @@ class HybridRunner:
         kept = 0
         for j in range(n_tog):
             t_j = float(times[j])
-            if not rel_ok[j] or not self._only_toggles(t_j, fulls[j], D[j + 1], int(rels[j]), names):
+            r = int(rels[j])
+            if not rel_ok[j] or not self._only_toggles(t_j, fulls[j], D[j + 1], r, names):
                 break
             if ends[j] > starts[j] and not (np.abs(y_all[:, ends[j] - 1]) / self.scale).max() <= BLOWUP:
                 raise self._blowup(float(t_all[ends[j] - 1]), y_all[:, ends[j] - 1].copy())
-            self._check_chatter(t_j, [], ("rel", int(rels[j])))
+            self._check_chatter(t_j, [], ("rel", r) if r >= 0 else None)
             kept = j + 1
-        tmids = np.concatenate(([tmid], 0.5 * (times + seg_end)))      # tmids[j]: part j's time midpoint
+        tmids = np.concatenate(([tmid], mids))      # tmids[j]: part j's time midpoint
         if kept:
             self._gscale = scales[kept - 1]
             self._moved = set()
-            # parts 0 .. kept-1, each with its crossing point, then the event point in the new values
+            # parts 0 .. kept-1: each with its crossing point, then the event point in the new values; a part
+            # that ends at a time stop ends with that point among its own
             lens = ends[:kept] - starts[:kept]
             self._nsteps += int(np.maximum(lens - 1, 0).sum())
             self._nseg += kept
-            T, X = [], []
+            T, X, which, num, M = [], [], [], [], []
             for j in range(kept):
-                T += [t_all[starts[j]:ends[j]], times[j:j + 1], times[j:j + 1]]
-                X += [y_all[:, starts[j]:ends[j]], states[j][:, None], states[j][:, None]]
-            which = np.empty(2 * kept, dtype=np.intp)
-            which[0::2], which[1::2] = np.arange(kept), np.arange(1, kept + 1)
-            counts = np.empty(2 * kept, dtype=np.intp)
-            counts[0::2], counts[1::2] = lens + 1, 1
+                a, b = starts[j], ends[j]
+                if rels[j] >= 0:
+                    T += [t_all[a:b], times[j:j + 1], times[j:j + 1]]
+                    X += [y_all[:, a:b], states[j][:, None], states[j][:, None]]
+                    which += [j, j + 1]
+                    num += [b - a + 1, 1]
+                    M.append(np.full(b - a + 2, tmids[j]))
+                else:
+                    T.append(t_all[a:b])
+                    X.append(y_all[:, a:b])
+                    which.append(j)
+                    num.append(b - a)
+                    M.append(np.full(b - a, tmids[j]))
             T_out, X_out, D_out, M_out = self._out
             T_out.append(np.concatenate(T))
             X_out.append(np.concatenate(X, axis=1).T)
-            D_out.append((D[which], counts))
-            M_out.append(np.repeat(tmids[:kept], lens + 2))
+            D_out.append((D[np.array(which, dtype=np.intp)], np.array(num, dtype=np.intp)))
+            M_out.append(np.concatenate(M))
         d, tmid, start = D[kept], float(tmids[kept]), int(starts[kept]) if kept < n_tog else int(ends[-1])
         if kept < n_tog:
-            # the kernel's run after the crossing of toggle `kept` is not taken: that crossing ends the segment
+            # the kernel's run after toggle `kept` is not taken: its crossing or time stop ends the segment
             j = kept
             runner.ev.nfev -= int(sol.nfev) - int(nfevs[j])
             runner.stats["samples"] -= int(runner._last_samples) - int(samples[j])
-            k = gfuns.n_terminal - self.n_rel + int(rels[j])
             t_events = [np.zeros(0)] * len(sol.t_events)
             y_events = [np.zeros((0, len(states[j])))] * len(sol.t_events)
-            t_events[k], y_events[k] = np.array([float(times[j])]), states[j][None, :].copy()
-            last = SegmentResult(t_all[start:ends[j]], y_all[:, start:ends[j]], t_events, y_events, 1,
-                                 "A termination event occurred.", int(nfevs[j]))
+            if rels[j] >= 0:
+                k = gfuns.n_terminal - self.n_rel + int(rels[j])
+                t_events[k], y_events[k] = np.array([float(times[j])]), states[j][None, :].copy()
+                last = SegmentResult(t_all[start:ends[j]], y_all[:, start:ends[j]], t_events, y_events, 1,
+                                     "A termination event occurred.", int(nfevs[j]))
+            else:
+                k = None
+                last = SegmentResult(t_all[start:ends[j]], y_all[:, start:ends[j]], t_events, y_events, 0,
+                                     "The solver successfully reached the end of the integration interval.",
+                                     int(nfevs[j]))
             last.fired_index = k
+            if hasattr(sol, "njev"):
+                last.njev, last.nlu = int(counts[j, 0]), int(counts[j, 1])
             self.ev.set_discrete(d)
             self.ev.set_time_mid(tmid)
         else:
             last = SegmentResult(t_all[start:], y_all[:, start:], sol.t_events, sol.y_events, sol.status,
                                  sol.message, sol.nfev)
             last.fired_index = getattr(sol, "fired_index", None)
+            if hasattr(sol, "njev"):
+                last.njev, last.nlu = sol.njev, sol.nlu
         runner.stats["kernel"] += kept            # one kernel call per part, as without toggles
         return last, d, tmid, kept
 
     def _toggled_relations(self, d, rels, fulls):
         """`_relations` at each toggle instant in turn, all at once: the relations' values after each toggle
         (`after`, toggles x relations), the round-off scale after each (`scales`: the largest |guard| seen,
-        the toggled relation's own not updated at its instant, as `_relations(..., skip)` keeps it), and
+        the toggled relation's own not updated at its instant, as `_relations(..., skip)` keeps it; at a time
+        stop, rel -1, every relation's is), and
         whether the relation values from the guards' signs are those values (`ok`), i.e. the event iteration's
         first pass would change no relation but the toggled one; also False where the evaluation is not
         finite. The same elementwise comparisons as `_relations` (`modes.relation_values`), on rows."""
         n_tog = len(rels)
+        if n_tog * self.n_rel <= FEW_TOGGLED_RELATIONS:
+            return self._toggled_relations_few(d, rels, fulls)
+        on = np.flatnonzero(rels >= 0)                # the relation toggles (the others are time stops)
         flips = np.zeros((n_tog, self.n_rel))
-        flips[np.arange(n_tog), rels] = 1.0
+        flips[on, rels[on]] = 1.0
         odd = (np.cumsum(flips, axis=0) % 2.0) == 1.0
         before = d[self._rel_slots]
         after = np.where(odd, 1.0 - before, before)
         g = fulls[:, self.rel_offset:self.rel_offset + self.n_rel]
         a = np.abs(g)
-        a[np.arange(n_tog), rels] = 0.0           # the toggled relation keeps its scale at its own instant
+        a[on, rels[on]] = 0.0           # the toggled relation keeps its scale at its own instant
         scales = np.maximum.accumulate(np.vstack([np.asarray(self._gscale, dtype=float)[None, :], a]), axis=0)[1:]
         vals = relation_values(g, after, False, initial=False, scale=scales)
-        vals[np.arange(n_tog), rels] = after[np.arange(n_tog), rels]
+        vals[on, rels[on]] = after[on, rels[on]]
         ok = np.all(vals == after, axis=1) & np.isfinite(fulls).all(axis=1)
         return after, scales, ok
+
+    def _toggled_relations_few(self, d, rels, fulls):
+        """`_toggled_relations` in Python floats, for a few toggles of a few relations (numpy's calls on such
+        small arrays cost microseconds each): `modes.relation_value` element by element, with the
+        comparisons of the array path (NaN included: |NaN| never raises a scale and keeps a relation's
+        value)."""
+        n_rel = self.n_rel
+        cur = d[self._rel_slots].tolist()
+        scale = np.asarray(self._gscale, dtype=float).tolist()
+        lo = self.rel_offset
+        after, scales, ok = [], [], []
+        for r, full in zip(rels.tolist(), fulls):
+            if r >= 0:
+                cur[r] = 1.0 - cur[r]
+            g = full[lo:lo + n_rel].tolist()
+            good = bool(np.isfinite(full).all())
+            for i in range(n_rel):
+                if i == r:
+                    continue                   # the toggled relation keeps its value and its scale
+                gi, si = g[i], scale[i]
+                a = abs(gi)
+                if a > si:
+                    si = scale[i] = a
+                if good and relation_value(gi, cur[i], False, initial=False, scale=si) != cur[i]:
+                    good = False
+            after.append(list(cur))
+            scales.append(np.array(scale))
+            ok.append(good)
+        return np.array(after).reshape(len(after), n_rel), scales, np.array(ok, dtype=bool)
 
     def _only_toggles(self, t, full, d_new, r, names) -> bool:
         """Whether, after relation r's crossing at instant t (discrete values d_new, the evaluation `full`
@@ -1243,7 +1311,8 @@ class HybridRunner:
         else:
             zeros = plan["zero"]
         toggle = None
-        if not rearm and self.n_rel and x0 is not None and self._kernel_toggles():
+        later = self._later_stops()
+        if not rearm and (self.n_rel or len(later)) and x0 is not None and self._kernel_toggles():
             toggle = plan.get("toggle")
             if toggle is None:
                 groups = plan["groups"]
@@ -1251,17 +1320,42 @@ class HybridRunner:
                     n_mode, np.asarray([ev.ds.start + s_ for s_ in self.rel_slots], dtype=np.int64),
                     np.asarray([a for a, _ in groups], dtype=np.int64),
                     np.asarray([b for _, b in groups], dtype=np.int64))
-            toggle = toggle + (MAX_KERNEL_TOGGLES, RECORD_TOGGLE_GUARDS)
+            toggle = toggle + (MAX_KERNEL_TOGGLES, RECORD_TOGGLE_GUARDS, later)
         return _GuardSet(full, arrays, hs, js, None,
                          make_values=lambda: _vector_evaluator(full, None, slots=slots, v0s=v0s, zeros=zeros),
                          toggle=toggle)
 
     def _kernel_toggles(self) -> bool:
-        """Whether the compiled RK45 kernel toggles relations inside (`KERNEL_TOGGLES`): RK45 segments on the
-        compiled kernel, without output points or a progress bar (whose event functions the kernel does not
-        know)."""
-        return (KERNEL_TOGGLES and self.method == "RK45" and self.t_eval is None and not self.progress
-                and isinstance(self.segment_solver, JitSegments))
+        """Whether the compiled kernels toggle relations and pass time stops inside (`KERNEL_TOGGLES`): RK45
+        and BDF segments on the compiled kernels, without output points or a progress bar (whose event
+        functions the kernel does not know)."""
+        return (KERNEL_TOGGLES and (self.method == "RK45" or _is_bdf(self.method)) and self.t_eval is None
+                and not self.progress and isinstance(self.segment_solver, JitSegments))
+
+    def _later_stops(self):
+        """The time stops after the segment being set up, up to the run's end (an increasing float array;
+        empty when it ends at the run's end, or where the kernels do not pass them: `KERNEL_TIME_STOPS`,
+        models with no mode or relation, whose segments the event loop does not stop at). They end at the
+        first stop where an earlier run of this model ended a kernel call (`JitSegments.refused`: a mode
+        changed there, as the schedules' switching instants do), and there are none after a segment that
+        ends at such a stop: passing it would only cost the toggling kernel's set-up. Results are the same
+        either way; only the work differs."""
+        later = getattr(self, "_later", None)
+        if not later or not KERNEL_TIME_STOPS or not (self.hybrid or self.n_rel):
+            return _NO_STOPS
+        got = getattr(self, "_later_memo", None)
+        if got is None or got[0] is not later:
+            stops = np.unique(np.asarray(later, dtype=float))
+            refused = getattr(self.segment_solver, "refused", ())
+            if refused:
+                if self._seg_end in refused:
+                    stops = _NO_STOPS
+                else:
+                    hit = [i for i, s_ in enumerate(stops.tolist()) if s_ in refused]
+                    if hit:
+                        stops = stops[:hit[0] + 1]
+            got = self._later_memo = (later, stops)
+        return got[1]
 
     def _draw_progress(self, t, t0, t1):
         frac = (t - t0) / (t1 - t0) if t1 > t0 else 1.0

@@ -223,13 +223,15 @@ def _segment_arrays(y0, atol, guards, t_eval):
 
 
 _NO_OUTPUT = np.zeros(0)
+_NO_TOGGLES = (np.zeros(0, dtype=np.int64),)      # a call that made no toggle (the event loop reads its rows)
 
 
 def _capacity(t0, t1, max_step) -> int:
     """Output rows a kernel call starts with when it records every step: twice the steps the step limit alone
     would cut the segment into (accuracy often makes steps shorter than the limit for part of the way; a
-    kernel whose rows run out returns, and is called again with twice as many), at least 512, at most
-    65536."""
+    kernel whose rows run out returns, and is called again with more: `JitSegments._after_full`), at least
+    512, at most 65536; a call that takes a buffer of the model's last run may start with more
+    (`JitSegments._outputs`)."""
     span = abs(float(t1) - float(t0))
     if not (max_step > 0 and math.isfinite(max_step)) or span == 0.0:
         return 512
@@ -252,6 +254,14 @@ class JitSegments:
         self.fin, self.st, self.st_k, self.st_off, self.st_slots, self._keep = _model_arrays(cm)
         self.stats = {"kernel": 0, "python": 0, "samples": 0}
         self._jac = None                # the BDF kernel's Jacobian description, on first use
+        self._tog_buffers = {}          # the toggling kernels' record arrays (`_toggle_arrays`)
+        # output rows: the kernel calls of the last finished run of this model in this process left theirs
+        # (`release`); taken out of the memo, so that a run in another thread makes its own
+        self._pool = cm._memo["kernel_arrays"].pop("outputs", None) or []
+        self._used = []
+        # time stops at which a kernel call passing stops ended, in this model's earlier runs in this
+        # process (`HybridRunner._later_stops`)
+        self.refused = cm._memo["kernel_arrays"].setdefault("refused_stops", set())
 
     def __call__(self, fun, t_span, y0, method="RK45", *, rtol=1e-3, atol=1e-6, max_step=np.inf, events=None,
                  t_eval=None, sample_guards=False, **options):
@@ -273,7 +283,7 @@ class JitSegments:
         toggle = getattr(events, "toggle", None) if arrays is not None else None
         self._stall = None                       # why a segment was given up as stalled (`segment.stalled`)
         if bdf:
-            got = self._bdf_kernel(t_span, y0, rtol, atol, max_step, guards, t_eval)
+            got = self._bdf_kernel(t_span, y0, rtol, atol, max_step, guards, t_eval, toggle)
         else:
             got = self._kernel(t_span, y0, rtol, atol, max_step, guards, t_eval, toggle)
         if got is None:
@@ -301,8 +311,9 @@ class JitSegments:
         res.fired_index = k                      # the event function that ended the segment (None: none)
         if bdf:
             res.njev, res.nlu = got[8], got[9]
+            res.toggles = got[10]
         else:
-            res.toggles = got[8]                 # relation toggles made inside (`_kernel`), or None
+            res.toggles = got[8]                 # toggles made inside (`_kernel`, `_bdf_kernel`), or None
         return res
 
     def _python(self, fun, t_span, y0, method, rtol, atol, max_step, events, t_eval, sample_guards, options):
@@ -348,27 +359,100 @@ class JitSegments:
             self._jac = memo["jacobian"] = (jac, sj, rows, cols, np.asarray(group, dtype=np.int64), int(n_groups))
         return self._jac
 
-    def _after_full(self, T, Y, te, steps, t0, t, t1, method, max_step):
-        """A kernel returned FULL after `steps` steps of the segment from t0 (reaching t, on its way to t1): the
-        output arrays to call it again with (twice the rows when it records every step; with output times
-        their rows are all there already), or None when the segment is stalled (`segment.stalled`; the
-        reason is kept for the failure message)."""
+    def _after_full(self, T, Y, te, steps, t0, t, t1, method, max_step, t_last=None):
+        """A kernel returned FULL after `steps` steps of the segment from t0 (reaching t, on its way to t1, and
+        with toggles on to t_last): the output arrays to call it again with (with output times their rows are
+        all there already; else the rows so far and room for as many again as the rate so far projects to
+        t_last, with a quarter more, at least as many as there are, at most 64 times as many: each refill
+        copies the rows, so a long run does not double its way up from 512), or None when the segment is
+        stalled (`segment.stalled`; the reason is kept for the failure message)."""
         self._stall = stalled(steps, t0, t, t1, method, max_step)
         if self._stall:
             return None
         if te.size:
             return T, Y
-        return np.concatenate([T, np.empty(T.size)]), np.concatenate([Y, np.empty(Y.shape)])
+        n = T.size
+        end = t1 if t_last is None else t_last
+        more = n
+        if t > t0 and end > t:
+            more = int(min(max(1.25 * n * (end - t) / (t - t0), n), 64.0 * n))
+        return np.concatenate([T, np.empty(more)]), np.concatenate([Y, np.empty((more, Y.shape[1]))])
 
-    def _bdf_kernel(self, t_span, y0, rtol, atol, max_step, guards, t_eval):
+    def _outputs(self, cap, n):
+        """Output rows (T, Y) for the next kernel call: the buffer the same call of the model's last finished
+        run grew to, where it has room for `cap` rows of n states, else new ones. A long segment then fills
+        rows already in memory instead of allocating and copying its way up from `_capacity`'s guess on
+        every run (fresh pages cost a fault each on first write)."""
+        i = len(self._used)
+        got = self._pool[i] if i < len(self._pool) else None
+        if got is not None and got[1].shape[1] == n and got[0].size >= cap:
+            return got
+        return np.empty(cap), np.empty((cap, n))
+
+    def _done(self, T, Y):
+        """The buffers a kernel call ended with, for the same call of the next run (`release`): kept where they
+        grew past the default 512 rows, up to 64 MB."""
+        self._used.append((T, Y) if 512 < T.size and Y.nbytes <= (64 << 20) else None)
+
+    def refuse(self, t):
+        """A kernel call that was to pass time stops ended at the stop t (the kernel found a mode guard beyond
+        its band there, or the event loop did not keep the toggle): later runs end their kernel calls there
+        without passing it (`HybridRunner._later_stops`). At most 4096 instants are kept."""
+        if len(self.refused) >= 4096:
+            self.refused.clear()
+        self.refused.add(t)
+
+    def release(self):
+        """The run is over and its points copied out (`HybridRunner._assemble`): this run's output buffers
+        become the model's pool for its next run (`_outputs`). Called by `simulate` after a run that
+        finished; nothing refers to the buffers then."""
+        if any(b is not None for b in self._used):
+            self.cm._memo["kernel_arrays"]["outputs"] = self._used
+        self._used = []
+
+    def _toggle_arrays(self, toggle, t1, n, m):
+        """The toggling kernels' extra inputs for `toggle` (see `_kernel`): (rel_first, rel_w, grp_lo, grp_hi),
+        the bounds [t1, later stops...], the record arrays (rows, relations, instants, states, evaluations, rhs
+        calls and guard samples before each, the guard arrays after each or none, time midpoints after each,
+        Jacobians and factorisations before each) and the kernel's state counters."""
+        rel_first, rel_w, grp_lo, grp_hi, k_max, record, later = toggle
+        bounds = np.concatenate(([t1], later)) if len(later) else np.array([t1])
+        key = (k_max, n, m, bool(record))
+        tog = self._tog_buffers.get(key)
+        if tog is None:
+            # one set per shape, reused by every call: the event loop reads a call's records before the next
+            n_full = int(self.fin[2])
+            tog = self._tog_buffers[key] = (
+                np.empty(k_max, dtype=np.int64), np.empty(k_max, dtype=np.int64), np.empty(k_max),
+                np.empty((k_max, n)), np.empty((k_max, n_full)), np.empty(k_max, dtype=np.int64), np.empty(k_max),
+                np.empty((k_max if record else 0, 3, m)), np.empty(k_max), np.empty((k_max, 2), dtype=np.int64))
+        return (rel_first, rel_w, grp_lo, grp_hi), bounds, tog, np.zeros(4, dtype=np.int64)
+
+    def _toggles(self, tog, state, rel_w, w_rel, w_mid, unsolved):
+        """The toggles a kernel call made, as the event loop reads them (`HybridRunner._take_toggles`): the
+        records cut to their number, then this object (whose counts the event loop corrects where it keeps
+        fewer); None when the call is UNSOLVED after toggles (the relation values and time midpoint restored:
+        the Python path runs the whole segment again from its start)."""
+        k = int(state[0])
+        if unsolved and k:
+            self.ev.W[rel_w], self.ev.W[1] = w_rel, w_mid
+            return None
+        if not k:
+            return _NO_TOGGLES
+        return tuple(a[:k] for a in tog) + (self,)
+
+    def _bdf_kernel(self, t_span, y0, rtol, atol, max_step, guards, t_eval, toggle=None):
+        """The BDF kernel on one segment; with `toggle` (see `_kernel`) the toggling kernel
+        (`_jit_bdf.bdf_segment_toggling`), whose toggles are the result's eleventh item (else None)."""
         K = _bdf_kernels()
         jac, sj, jrows, jcols, jgroup, n_groups = self._jacobian()
         t0, t1 = float(t_span[0]), float(t_span[1])
         y, atol, gk, gv0, gz, gdir, te = _segment_arrays(y0, atol, guards, t_eval)
         n = y.size
-        cap = max(te.size + 1, 1) if te.size else _capacity(t0, t1, max_step)
-        T = np.empty(cap)
-        Y = np.empty((cap, n))
+        t_last = t1 if toggle is None or not len(toggle[6]) else float(toggle[6][-1])
+        # (rows for the whole span the call may run: a BDF refill copies the rows, but computes nothing again)
+        cap = max(te.size + 1, 1) if te.size else _capacity(t0, t_last, max_step)
+        T, Y = (np.empty(cap), np.empty((cap, n))) if te.size else self._outputs(cap, n)
         S = np.zeros(6)
         S[K.S_FRESH] = 1.0
         D = np.zeros((K.MAX_ORDER + 3, n))
@@ -382,39 +466,58 @@ class JitSegments:
         y_end = np.empty(n)
         t_hit = np.zeros(2)
         n_out, te_i, t = 0, 0, t0
+        if toggle is not None:
+            rel, bounds, tog, state = self._toggle_arrays(toggle, t1, n, gk.size)
+            gv0, gz, gdir = gv0.copy(), gz.copy(), gdir.copy()      # changed in place at each toggle
+            w_rel, w_mid = self.ev.W[rel[1]].copy(), float(self.ev.W[1])
         while True:
-            status, n_out, t, fired, te_i = K.bdf_segment(
-                self.ev.W, self.fin, self.st, self.st_k, self.st_off, self.st_slots, y, t, t1, float(rtol), atol,
-                float(max_step), jac, sj, jrows, jcols, jgroup, n_groups, S, D, J, M, piv, nz, cnt, C,
-                gk, gv0, gz, gdir, g_old, te, te_i, T, Y, n_out, y_end, t_hit)
+            if toggle is None:
+                status, n_out, t, fired, te_i = K.bdf_segment(
+                    self.ev.W, self.fin, self.st, self.st_k, self.st_off, self.st_slots, y, t, t1, float(rtol),
+                    atol, float(max_step), jac, sj, jrows, jcols, jgroup, n_groups, S, D, J, M, piv, nz, cnt, C,
+                    gk, gv0, gz, gdir, g_old, te, te_i, T, Y, n_out, y_end, t_hit)
+            else:
+                status, n_out, t, fired, te_i = K.bdf_segment_toggling(
+                    self.ev.W, self.fin, self.st, self.st_k, self.st_off, self.st_slots, y, t, bounds, float(rtol),
+                    atol, float(max_step), jac, sj, jrows, jcols, jgroup, n_groups, S, D, J, M, piv, nz, cnt, C,
+                    gk, gv0, gz, gdir, g_old, te, te_i, T, Y, n_out, y_end, t_hit, *rel, *tog, state)
             if status == K.FULL:
-                grown = self._after_full(T, Y, te, int(C[K.C_STEPS]), t0, t, t1, "BDF", max_step)
+                grown = self._after_full(T, Y, te, int(C[K.C_STEPS]), t0, t, t1, "BDF", max_step,
+                                         t_last=None if toggle is None else float(bounds[-1]))
                 if grown is None:
                     status = K.TOO_SMALL
                     break
                 T, Y = grown
+                if toggle is not None:
+                    y = y_end.copy()             # a fresh start after a toggle starts from its point
                 continue
             break
+        if not te.size:
+            self._done(T, Y)
+        toggles = None
+        if toggle is not None:
+            toggles = self._toggles(tog, state, rel[1], w_rel, w_mid, status == K.UNSOLVED)
+            if toggles is None:
+                return None
         if status == K.UNSOLVED:
             return None
         self.stats["samples"] += int(t_hit[1])
+        self._last_samples = int(t_hit[1])
         return (int(status), T[:n_out], Y[:n_out].T, int(fired), y_end.copy(), int(C[K.C_FEV]),
-                int(C[K.C_STEPS]), float(t_hit[0]), int(C[K.C_JEV]), int(C[K.C_LU]))
+                int(C[K.C_STEPS]), float(t_hit[0]), int(C[K.C_JEV]), int(C[K.C_LU]), toggles)
 
     def _kernel(self, t_span, y0, rtol, atol, max_step, guards, t_eval, toggle=None):
         """The RK45 kernel on one segment. With `toggle` = (first relation guard, W slots of the relations,
         first and end slot of each mode guard's component, at most how many toggles, whether to record the
-        guard arrays), crossings of relation guards are toggled inside the kernel
-        (`_jit_kernels.segment_toggling`); the toggles made are the result's ninth item (rows, relations,
-        instants, states, evaluations, rhs calls and guard samples before each, the guard arrays after each
-        or none, and this object, whose counts the event loop corrects where it keeps fewer), else None."""
+        guard arrays, the later time stops up to the run's end), crossings of relation guards are toggled
+        and the time stops passed inside the kernel (`_jit_kernels.segment_toggling`); the toggles made are
+        the result's ninth item (`_toggles`), else None."""
         K = _kernels()
         t0, t1 = float(t_span[0]), float(t_span[1])
         y, atol, gk, gv0, gz, gdir, te = _segment_arrays(y0, atol, guards, t_eval)
         n = y.size
         cap = max(te.size, 1) if te.size else _capacity(t0, t1, max_step)
-        T = np.empty(cap)
-        Y = np.empty((cap, n))
+        T, Y = (np.empty(cap), np.empty((cap, n))) if te.size else self._outputs(cap, n)
         n_out = 0
         if t_eval is None:
             T[0], Y[0] = t0, y
@@ -423,14 +526,9 @@ class JitSegments:
         t_hit = np.zeros(2)
         h, nfev, nsteps, te_i, t = 0.0, 0, 0, 0, t0
         if toggle is not None:
-            rel_first, rel_w, grp_lo, grp_hi, k_max, record = toggle
+            rel, bounds, tog, state = self._toggle_arrays(toggle, t1, n, gk.size)
             gv0, gz, gdir = gv0.copy(), gz.copy(), gdir.copy()      # changed in place at each toggle
-            n_full = int(self.fin[2])
-            tog = (np.empty(k_max, dtype=np.int64), np.empty(k_max, dtype=np.int64), np.empty(k_max),
-                   np.empty((k_max, n)), np.empty((k_max, n_full)), np.empty(k_max, dtype=np.int64),
-                   np.empty(k_max), np.empty((k_max if record else 0, 3, gk.size)))
-            state = np.zeros(3, dtype=np.int64)
-            w_rel, w_mid = self.ev.W[rel_w].copy(), float(self.ev.W[1])
+            w_rel, w_mid = self.ev.W[rel[1]].copy(), float(self.ev.W[1])
         while True:
             if toggle is None:
                 status, n_out, t, h, f, s, fired, te_i = K.segment(
@@ -438,13 +536,14 @@ class JitSegments:
                     atol, float(max_step), h, gk, gv0, gz, gdir, te, te_i, T, Y, n_out, y_end, t_hit)
             else:
                 status, n_out, t, h, f, s, fired, te_i = K.segment_toggling(
-                    self.ev.W, self.fin, self.st, self.st_k, self.st_off, self.st_slots, y, t, t1, float(rtol),
-                    atol, float(max_step), h, gk, gv0, gz, gdir, te, te_i, T, Y, n_out, y_end, t_hit,
-                    rel_first, rel_w, grp_lo, grp_hi, *tog, state)
+                    self.ev.W, self.fin, self.st, self.st_k, self.st_off, self.st_slots, y, t, bounds, float(rtol),
+                    atol, float(max_step), h, gk, gv0, gz, gdir, te, te_i, T, Y, n_out, y_end, t_hit, *rel, *tog,
+                    state)
             nfev += f
             nsteps += s
             if status == K.FULL:
-                grown = self._after_full(T, Y, te, nsteps, t0, t, t1, "RK45", max_step)
+                grown = self._after_full(T, Y, te, nsteps, t0, t, t1, "RK45", max_step,
+                                         t_last=None if toggle is None else float(bounds[-1]))
                 if grown is None:
                     status = K.TOO_SMALL
                     break
@@ -452,13 +551,12 @@ class JitSegments:
                 y = y_end.copy()
                 continue
             break
+        if not te.size:
+            self._done(T, Y)
         toggles = None
         if toggle is not None:
-            k = int(state[0])
-            toggles = tuple(a[:k] for a in tog) + (self,)           # (a record of no rows stays empty)
-            if status == K.UNSOLVED and k:
-                # the Python path runs the whole segment again, from its start, with its own relation values
-                self.ev.W[rel_w], self.ev.W[1] = w_rel, w_mid
+            toggles = self._toggles(tog, state, rel[1], w_rel, w_mid, status == K.UNSOLVED)
+            if toggles is None:
                 return None
         if status == K.UNSOLVED:
             return None

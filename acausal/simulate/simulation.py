@@ -157,6 +157,8 @@ def simulate(cm, t_end: float, *, t_start: float = 0.0, x0: dict | None = None, 
         if jit_reason is None:
             runner.segment_solver = JitSegments(cm, ev, integrate)     # acausal's BDF in machine code
     out = runner.run(t_start, t_end, x)
+    if isinstance(runner.segment_solver, JitSegments):
+        runner.segment_solver.release()            # its output rows are copied out: the next run's
     T, X, Drows = out.t, out.x, out.discrete
     Wm = lambda: ev.work_matrix(T, X, Drows, out.t_mid)    # built when observed values are first needed
     stats = {"nfev": ev.nfev, "njev": max(ev.njev, runner.solver_njev), "nlu": runner.solver_nlu,
