@@ -6,8 +6,10 @@ the event loop leaves every result bit for bit the same (or which ones it change
 
 Per model (`acausal.models.NAME`, `model()`, compiled cold into a fresh cache directory, simulated with its RUN
 settings): a short hash of its relation texts (in their order, which numbers them), of its time events, of its
-state names, of the output times and of every state at every output point, with the numbers of steps and
-events and the CPU time of the compile and of the first simulation. To compare two versions of the library,
+state names, of the output times, of every state at every output point, of the events and of the discrete
+values, with the numbers of steps, events, right-hand sides, Jacobians, factorisations, segments and guard
+samples, and the CPU time of the compile and of the first simulation (the fields after the event count are
+new in session 13; `--compare` compares the fields the BEFORE file has). To compare two versions of the library,
 run the script from each checkout (it imports acausal from the checkout it is in), then `--compare`. For
 a checkout from before session 12 in an environment with an editable install of another clone, run it
 through `benchmarks/in_checkout.py CHECKOUT CHECKOUT/benchmarks/fingerprint.py --out ...`: such a checkout
@@ -62,6 +64,10 @@ def fingerprint(name):
             "states": _hash("|".join(num.state_names)),
             "t": _hash(np.ascontiguousarray(res.t).tobytes()), "x": _hash(np.ascontiguousarray(res.x).tobytes()),
             "steps": res.stats["nsteps"], "events": len(res.events),
+            "event_list": _hash("|".join(str(e) for e in res.events)),
+            "discrete": _hash(b"".join(np.ascontiguousarray(res._discrete[k]).tobytes() for k in sorted(res._discrete))),
+            "nfev": res.stats["nfev"], "njev": res.stats["njev"], "nlu": res.stats["nlu"],
+            "segments": res.stats["n_segments"], "guard_samples": res.stats.get("guard_samples"),
             "compile_cpu": round(compile_cpu, 2), "sim_cpu": round(sim_cpu, 2)}
 
 

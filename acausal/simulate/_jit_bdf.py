@@ -10,7 +10,8 @@ output; the guards at every step's end and at the inner samples, Brent's root an
 crossing (`_jit_kernels._scan`, shared with the RK45 kernel).
 
 What differs from the Python path is the linear algebra: the Newton matrix ``I - c J`` is factorised dense
-(partial pivoting, first largest pivot) instead of by LAPACK band, SuperLU or dense LU, so the iterates agree
+(partial pivoting, first largest pivot; the elimination follows the matrix's sparsity pattern, with the
+dense loop's arithmetic, `_lu_sparse`) instead of by LAPACK band, SuperLU or dense LU, so the iterates agree
 to round-off, not bit for bit. The Jacobian is the model's compiled one (called by address) where it is an
 LLVM function of the work vector, else forward differences grouped by structurally orthogonal columns of its
 pattern, with `bdf._FiniteDifferences`' increments.
@@ -32,6 +33,24 @@ from ._jit_kernels import (BDF, EVENT, FULL, GRID, REACHED, TOO_SMALL, UNSOLVED,
                            call_llvm, evaluate, make_toggle, record_toggle)
 from .bdf import _ALPHA, _ERROR_CONST, _GAMMA, MAX_FACTOR, MAX_ORDER, MIN_FACTOR, NEWTON_MAXITER
 from .segment import STALL_STEPS
+
+
+@njit(cache=True)
+def _trailing_zeros_loop(b):
+    """The number of trailing zero bits of a nonzero uint64, by a loop: where a numba version no longer has
+    the intrinsic below (it is in numba's internals)."""
+    k = 0
+    while (b & 1) == 0:
+        b >>= 1
+        k += 1
+    return k
+
+
+try:
+    from numba.cpython.unsafe.numbers import trailing_zeros
+except ImportError:
+    trailing_zeros = _trailing_zeros_loop
+
 
 EPS = float(np.finfo(float).eps)
 ALPHA = np.asarray(_ALPHA, dtype=float)
@@ -78,52 +97,165 @@ def _rescale(D, order, rho, RU, R, U, T):
 @njit(cache=True, error_model="numpy")
 def _lu(M, piv, nz, cnt):
     """In-place LU with partial pivoting (first largest pivot) of the dense M; False when a pivot is exactly
-    zero. The Newton matrices of drivelines are sparse: a row update runs over the pivot row's nonzero columns
-    only (the same arithmetic as the dense loop: the skipped terms are exact zeros), and the nonzero columns
-    of each row of L and U are listed in nz[r, :cnt[r, 0]] (L) and nz[r, cnt[r, 0]:cnt[r, 0] + cnt[r, 1]] (U,
-    without the diagonal) for the solves."""
+    zero. The nonzero columns of each row of L and U are listed in nz[r, :cnt[r, 0]] (L) and
+    nz[r, cnt[r, 0]:cnt[r, 0] + cnt[r, 1]] (U, without the diagonal) for the solves. See `_lu_sparse`."""
     n = M.shape[0]
-    cols = np.empty(n, dtype=np.int64)
+    P = np.zeros((2 * n + 2, (n + 63) >> 6), dtype=np.uint64)
+    for i in range(n):
+        for w in range(P.shape[1]):
+            b = 0
+            j0 = w << 6
+            for j in range(j0, min(n, j0 + 64)):
+                b |= np.int64(M[i, j] != 0.0) << (j - j0)
+            P[i, w] = np.uint64(b)
+    return _lu_sparse(M, piv, nz, cnt, P)
+
+
+@njit(cache=True, error_model="numpy")
+def _lu_sparse(M, piv, nz, cnt, P):
+    """`_lu` of the n x n M with the work array P (2 n + 2, (n + 63) // 64), zeros but for P[:n], the bits of
+    the columns of each row that may be nonzero (column j of row i is bit j & 63 of P[i, j >> 6]; a superset
+    of M's nonzeros will do).
+
+    The Newton matrices of drivelines are sparse, and the plain dense loop spends its time on exact zeros.
+    This one keeps the pattern as bitsets of the rows (R = P[:n]) and of the columns (K = P[n:2 n], the
+    transpose of R on the columns not yet eliminated), updated on fill-in and on row swaps: the pivot search
+    and the elimination visit only the rows of the pivot column that may be nonzero (in increasing row
+    order), a row swap and a row update only the rows' nonzero columns, and the lists nz only the pattern.
+    The arithmetic is the dense loop's, so that piv, the L and U nonzeros, the diagonal, nz and cnt and the
+    result are bit for bit those of the dense factorisation: the same pivots (best starts at |M[c, c]| and
+    is replaced only by a strictly larger one, NaN never), each entry M[r, j] receives its updates
+    M[r, j] -= f M[c, j] in increasing pivot column c, and every update skipped is one the dense loop skips
+    too (f = M[r, c] * (1 / M[c, c]) an exact zero). Where 1 / M[c, c] is not finite (a subnormal or NaN
+    pivot) 0 * (1 / M[c, c]) is NaN, not zero, and column c is eliminated by the dense loop over all the
+    rows below. What may differ from the dense loop is the sign of zeros that are never read: of those of L
+    that the dense loop writes as 0 * (1 / M[c, c]) and this one leaves as they were, and of the zeros
+    outside the pattern that a row swap leaves in place; `_lu_solve` reads only the listed entries and the
+    diagonal."""
+    n = M.shape[0]
+    nw = P.shape[1]
+    one = np.uint64(1)
+    zero = np.uint64(0)
+    R = P[:n]
+    K = P[n:2 * n]
+    cm = P[2 * n]                                           # the pivot row's nonzero columns after c,
+    rm = P[2 * n + 1]                                       # the rows updated
+    for i in range(n):
+        bi = one << np.uint64(i & 63)
+        wi = i >> 6
+        for w in range(nw):
+            b = R[i, w]
+            while b != zero:
+                K[(w << 6) + np.int64(trailing_zeros(b)), wi] |= bi
+                b &= b - one
+    ix = np.empty(2 * n, dtype=np.int64)
+    cols = ix[:n]
+    rows = ix[n:]
     for c in range(n):
+        w0 = (c + 1) >> 6                                   # the rows / columns after c: words w0.. of K, R,
+        m0 = ~((one << np.uint64((c + 1) & 63)) - one)      # the first one masked by m0
         p = c
         best = abs(M[c, c])
-        for r in range(c + 1, n):
-            if abs(M[r, c]) > best:
-                best = abs(M[r, c])
-                p = r
+        nr = 0
+        for w in range(w0, nw):
+            b = K[c, w] & m0 if w == w0 else K[c, w]
+            while b != zero:
+                r = (w << 6) + np.int64(trailing_zeros(b))
+                b &= b - one
+                rows[nr] = r
+                nr += 1
+                a = abs(M[r, c])
+                gt = a > best
+                best = a if gt else best
+                p = r if gt else p
         piv[c] = p
         if M[p, c] == 0.0:
             return False
-        if p != c:
-            for j in range(n):
-                tmp = M[c, j]
-                M[c, j] = M[p, j]
-                M[p, j] = tmp
+        if p != c:                                          # swap rows c and p: M and R, and K on j >= c
+            wc, bc = c >> 6, one << np.uint64(c & 63)       # (outside the pattern both rows are zeros)
+            wp, bp = p >> 6, one << np.uint64(p & 63)
+            for w in range(nw):
+                b = R[c, w] | R[p, w]
+                tmp_b = R[c, w]
+                R[c, w] = R[p, w]
+                R[p, w] = tmp_b
+                while b != zero:
+                    j = (w << 6) + np.int64(trailing_zeros(b))
+                    b &= b - one
+                    tmp = M[c, j]
+                    M[c, j] = M[p, j]
+                    M[p, j] = tmp
+                    if j >= c and ((K[j, wc] & bc) != zero) != ((K[j, wp] & bp) != zero):
+                        K[j, wc] ^= bc
+                        K[j, wp] ^= bp
+            # rows (those of column c below c before the swap) holds p, now the old row c: its M[p, c] is
+            # the old M[c, c], the only entry of column c that moved below c
+        # row c is final now: its L part (the columns before c) into nz[c], then its U part (the pivot row's
+        # nonzero columns, which the elimination of column c uses)
+        kl = 0
+        for w in range((c >> 6) + 1):
+            b = R[c, w]
+            if w == c >> 6:
+                b &= (one << np.uint64(c & 63)) - one
+            while b != zero:
+                j = (w << 6) + np.int64(trailing_zeros(b))
+                b &= b - one
+                if M[c, j] != 0.0:
+                    nz[c, kl] = j
+                    kl += 1
         k = 0
-        for j in range(c + 1, n):
-            if M[c, j] != 0.0:
-                cols[k] = j
-                k += 1
+        for w in range(nw):
+            cm[w] = zero
+            rm[w] = zero
+        for w in range(w0, nw):
+            b = R[c, w] & m0 if w == w0 else R[c, w]
+            while b != zero:
+                t = np.int64(trailing_zeros(b))
+                j = (w << 6) + t
+                b &= b - one
+                if M[c, j] != 0.0:
+                    cols[k] = j
+                    nz[c, kl + k] = j
+                    k += 1
+                    cm[w] |= one << np.uint64(t)
+        cnt[c, 0] = kl
+        cnt[c, 1] = k
         inv = 1.0 / M[c, c]
-        for r in range(c + 1, n):
-            f = M[r, c] * inv
-            M[r, c] = f
-            if f != 0.0:
+        nu = 0
+        if abs(inv) < np.inf:
+            for s in range(nr):
+                r = rows[s]
+                f = M[r, c] * inv
+                M[r, c] = f
+                if f != 0.0:
+                    for q in range(k):
+                        j = cols[q]
+                        M[r, j] -= f * M[c, j]
+                    rm[r >> 6] |= one << np.uint64(r & 63)
+                    rows[nu] = r                            # (s >= nu: rows[s] is read already)
+                    nu += 1
+        else:                                               # 0 * inv is NaN: the dense loop
+            wc, bc = c >> 6, one << np.uint64(c & 63)
+            for r in range(c + 1, n):
+                f = M[r, c] * inv
+                M[r, c] = f
+                if f != 0.0:
+                    for q in range(k):
+                        j = cols[q]
+                        M[r, j] -= f * M[c, j]
+                    rm[r >> 6] |= one << np.uint64(r & 63)
+                    R[r, wc] |= bc
+                    rows[nu] = r
+                    nu += 1
+        for w in range(w0, nw):                             # the fill-in into the bits of rows and columns
+            b = cm[w]
+            if b != zero:
+                for s in range(nu):
+                    R[rows[s], w] |= b
+            b = rm[w]
+            if b != zero:
                 for q in range(k):
-                    j = cols[q]
-                    M[r, j] -= f * M[c, j]
-    for r in range(n):
-        k = 0
-        for j in range(r):
-            if M[r, j] != 0.0:
-                nz[r, k] = j
-                k += 1
-        cnt[r, 0] = k
-        for j in range(r + 1, n):
-            if M[r, j] != 0.0:
-                nz[r, k] = j
-                k += 1
-        cnt[r, 1] = k - cnt[r, 0]
+                    K[cols[q], w] |= b
     return True
 
 
@@ -270,13 +402,22 @@ def _jacobian(t, y, J, jac, sj, jrows, jcols, jgroup, n_groups, thresh, W, fin, 
 
 @njit(cache=True, error_model="numpy")
 def _factor(J, c, M, piv, nz, cnt, C):
+    """M = I - c J and its LU (`_lu`), M's pattern taken while filling it."""
     n = J.shape[0]
+    P = np.zeros((2 * n + 2, (n + 63) >> 6), dtype=np.uint64)
     for i in range(n):
-        for j in range(n):
-            M[i, j] = -c * J[i, j]
+        for w in range(P.shape[1]):
+            b = 0
+            j0 = w << 6
+            for j in range(j0, min(n, j0 + 64)):
+                v = -c * J[i, j]
+                M[i, j] = v
+                b |= np.int64(v != 0.0) << (j - j0)
+            P[i, w] = np.uint64(b)
         M[i, i] += 1.0
+        P[i, i >> 6] |= np.uint64(1) << np.uint64(i & 63)
     C[C_LU] += 1
-    return _lu(M, piv, nz, cnt)
+    return _lu_sparse(M, piv, nz, cnt, P)
 
 
 @njit(cache=True, error_model="numpy")
@@ -292,7 +433,7 @@ def _wrms(v, inv_scale):
 @njit(cache=True, error_model="numpy")
 def bdf_segment(W, fin, st, st_k, st_off, st_slots, y0, t0, t_bound, rtol, atol, max_step,
                 jac, sj, jrows, jcols, jgroup, n_groups, S, D, J, M, piv, nz, cnt, C,
-                gk, gv0, gz, gdir, g_old, teval, teval_i, T_out, Y_out, n_out, y_end, t_hit):
+                gk, gv0, gz, gdir, g_old, teval, teval_i, T_out, Y_out, n_out, y_end, t_hit, steps0):
     """Integrate from (t0, y0) towards t_bound with BDF until the first guard crossing.
 
     Persistent state (allocated by the caller, kept between calls when the output buffer was full, or with
@@ -395,8 +536,10 @@ def bdf_segment(W, fin, st, st_k, st_off, st_slots, y0, t0, t_bound, rtol, atol,
     use_teval = teval.size > 0
     steps_here = 0
     while status == 99:
-        if (n_out >= cap) if not use_teval else (steps_here >= STALL_STEPS):
-            status = FULL               # (with teval: the caller checks that the segment is not stalled)
+        if (not use_teval and n_out >= cap) or (steps_here > 0 and (steps0 + steps_here) % STALL_STEPS == 0):
+            # the rows are full, or the segment's steps (steps0 before this call) reached a multiple of
+            # STALL_STEPS: the caller checks that it is not stalled, as the Python segments check
+            status = FULL
             break
         min_step = 10 * abs(np.nextafter(t, np.inf) - t)
         if h_abs > max_step:
@@ -606,8 +749,10 @@ def bdf_segment_toggling(W, fin, st, st_k, st_off, st_slots, y0, t0, bounds, rto
     of `segment_toggling`, with tog_nfev, tog_counts from C (right-hand sides, Jacobians, factorisations
     since the segment's start; the toggle's own evaluation is the event iteration's and not counted).
 
-    state[0]: toggles made so far, state[3]: the bound the call runs to (an index into bounds); state[1] and
-    state[2] are not used (C counts across calls, and a fresh start writes its own first row). A fresh start
+    state[0]: toggles made so far, state[3]: the bound the call runs to (an index into bounds), state[4]: the
+    steps of the current part (since the last toggle: `bdf_segment`'s stall check counts them, and the
+    caller's on FULL); state[1] and state[2] are not used (C counts across calls, and a fresh start writes
+    its own first row). A fresh start
     that finds the output full returns FULL with the toggle's point in y_end: the caller calls again from it.
     Returns what `bdf_segment` returns."""
     n_full = fin[2]
@@ -621,14 +766,17 @@ def bdf_segment_toggling(W, fin, st, st_k, st_off, st_slots, y0, t0, bounds, rto
             return FULL, n_out, t, -1, teval_i
         b = state[3]
         t_bound = bounds[b]
+        steps_before = C[C_STEPS]
         status, n_out, t, fired, teval_i = bdf_segment(W, fin, st, st_k, st_off, st_slots, y, t, t_bound, rtol, atol,
                                                        max_step, jac, sj, jrows, jcols, jgroup, n_groups, S, D, J,
                                                        M, piv, nz, cnt, C, gk, gv0, gz, gdir, g_old, teval, teval_i,
-                                                       T_out, Y_out, n_out, y_end, t_hit)
+                                                       T_out, Y_out, n_out, y_end, t_hit, state[4])
+        state[4] += C[C_STEPS] - steps_before
         k = state[0]
         if k >= tog_row.size:
             return status, n_out, t, fired, teval_i
-        if status == EVENT and fired >= rel_first:
+        if status == EVENT and fired >= rel_first and t_hit[0] < t_bound:
+            # (a crossing at the bound itself ends the call: the event loop takes it, and the time stop with it)
             r = fired - rel_first
             t_at = t_hit[0]
             mid = 0.5 * (t_at + t_bound)
@@ -649,6 +797,7 @@ def bdf_segment_toggling(W, fin, st, st_k, st_off, st_slots, y0, t0, bounds, rto
         state[0] = k + 1
         if r < 0:
             state[3] = b + 1
+        state[4] = 0
         t = t_at
         y = y_end.copy()
         S[S_FRESH] = 1.0

@@ -397,7 +397,7 @@ def _scan(kind, Q, t_old, hh, y_old, t, g_old, g_new, gm, tg, have, stack, yb, W
 
 @njit(cache=True, error_model="numpy")
 def segment(W, fin, st, st_k, st_off, st_slots, y0, t0, t_bound, rtol, atol, max_step, h_in,
-            gk, gv0, gz, gdir, teval, teval_i, T_out, Y_out, n_out, y_end, t_hit):
+            gk, gv0, gz, gdir, teval, teval_i, T_out, Y_out, n_out, y_end, t_hit, steps0, carry, carried):
     """Integrate from (t0, y0) towards t_bound until the first guard crossing, as
     `segment.solve_segment(..., sample_guards=True)` does with the guards as its terminal events.
 
@@ -405,9 +405,14 @@ def segment(W, fin, st, st_k, st_off, st_slots, y0, t0, t_bound, rtol, atol, max
     starting at index teval_i); y_end: the state reached; t_hit[0]: the crossing instant, t_hit[1]: incremented
     by the number of inner guard samples. Returns
     (status, n_out, t reached, next |h|, rhs calls, steps, guard index that fired or -1, teval_i).
-    Status: REACHED, EVENT, TOO_SMALL (step size underflow), FULL (T_out is full, or with `teval` STALL_STEPS
-    steps were taken: call again from the state reached with h_in = the returned |h|), UNSOLVED (a stage's
-    matrix was singular: nothing is trusted)."""
+    Status: REACHED, EVENT, TOO_SMALL (step size underflow), FULL (T_out is full, or the segment's steps,
+    steps0 taken before this call, reached a multiple of STALL_STEPS, where the caller checks that it is not
+    stalled, as the Python segments check: call again from the state reached with h_in = the returned |h|),
+    UNSOLVED (a stage's matrix was singular: nothing is trusted). At FULL the derivative and the guards at
+    the state reached are kept in carry (n + m values) and carried[0] set to 1: the next call starts from them
+    without evaluating that point again (so a call that ran out of rows continues as if it had not: the same
+    evaluations, counts and, for Newton loops that start from their last solution, values); with carried[0] = 0
+    a call evaluates its start."""
     n = y0.size
     m = gk.size
     out = np.empty(fin[2])
@@ -423,13 +428,18 @@ def segment(W, fin, st, st_k, st_off, st_slots, y0, t0, t_bound, rtol, atol, max
     y_new = np.empty(n)             # the step's end (its buffer changes places with y's when it is accepted)
     f_new = np.empty(n)
     Q = np.empty((n, 4))            # the step's dense output
-    # the step's start: derivative and guards
-    if not evaluate(t, y, W, fin, st, st_k, st_off, st_slots, buf, out):
-        return UNSOLVED, n_out, t, 0.0, nfev, nsteps, -1, teval_i
-    nfev += 1
-    f = out[:n].copy()
+    # the step's start: derivative and guards (kept from the call that ran out of rows here)
     g_old = np.empty(m)
-    _guard_values(out, gk, gv0, gz, g_old)
+    if carried[0] == 1:
+        carried[0] = 0
+        f = carry[:n].copy()
+        g_old[:] = carry[n:n + m]
+    else:
+        if not evaluate(t, y, W, fin, st, st_k, st_off, st_slots, buf, out):
+            return UNSOLVED, n_out, t, 0.0, nfev, nsteps, -1, teval_i
+        nfev += 1
+        f = out[:n].copy()
+        _guard_values(out, gk, gv0, gz, g_old)
     rtol = max(rtol, 100 * EPS)
     h_abs = h_in
     if h_abs <= 0.0:
@@ -465,8 +475,11 @@ def segment(W, fin, st, st_k, st_off, st_slots, y0, t0, t_bound, rtol, atol, max
     cap = T_out.size
     use_teval = teval.size > 0
     while status == 99:
-        if (n_out >= cap) if not use_teval else (nsteps >= STALL_STEPS):
-            status = FULL               # (with teval: the caller checks that the segment is not stalled)
+        if (not use_teval and n_out >= cap) or (nsteps > 0 and (steps0 + nsteps) % STALL_STEPS == 0):
+            status = FULL               # (the caller checks that the segment is not stalled)
+            carry[:n] = f
+            carry[n:n + m] = g_old
+            carried[0] = 1
             break
         min_step = 10 * abs(np.nextafter(t, np.inf) - t)
         if h_abs > max_step:
@@ -679,7 +692,7 @@ def record_toggle(k, r, t_at, y_at, out, mid, row, nfev, samples, jev, nlu, gv0,
 
 @njit(cache=True, error_model="numpy")
 def segment_toggling(W, fin, st, st_k, st_off, st_slots, y0, t0, bounds, rtol, atol, max_step, h_in,
-                     gk, gv0, gz, gdir, teval, teval_i, T_out, Y_out, n_out, y_end, t_hit,
+                     gk, gv0, gz, gdir, teval, teval_i, T_out, Y_out, n_out, y_end, t_hit, carry, carried,
                      rel_first, rel_w, grp_lo, grp_hi, tog_row, tog_rel, tog_t, tog_y, tog_full, tog_nfev,
                      tog_samples, tog_guards, tog_mid, tog_counts, state):
     """`segment`, continued past the crossings of relation guards (guards rel_first, ... of gk; relation k's
@@ -703,7 +716,9 @@ def segment_toggling(W, fin, st, st_k, st_off, st_slots, y0, t0, bounds, rtol, a
     state[0]: toggles made so far (in and out), state[1]: 1 when the next part's start row is still to be
     written (the output was full), state[2]: right-hand-side calls of the earlier calls for this segment (a
     full output ends a call: tog_nfev counts from the segment's start), state[3]: the bound the call runs to
-    (an index into bounds). gv0, gz and gdir are changed in place (the caller passes copies).
+    (an index into bounds), state[4]: the steps of the current part (since the last toggle: `segment`'s stall
+    check counts them, and the caller's on FULL). carry, carried: `segment`'s (a new part evaluates its start).
+    gv0, gz and gdir are changed in place (the caller passes copies).
     Returns what `segment` returns (the counts summed over the parts)."""
     n_full = fin[2]
     out = np.empty(n_full)
@@ -727,14 +742,17 @@ def segment_toggling(W, fin, st, st_k, st_off, st_slots, y0, t0, bounds, rtol, a
         t_bound = bounds[b]
         status, n_out, t, h, f, s, fired, teval_i = segment(W, fin, st, st_k, st_off, st_slots, y, t, t_bound, rtol,
                                                              atol, max_step, h, gk, gv0, gz, gdir, teval, teval_i,
-                                                             T_out, Y_out, n_out, y_end, t_hit)
+                                                             T_out, Y_out, n_out, y_end, t_hit, state[4], carry,
+                                                             carried)
         nfev += f
         nsteps += s
+        state[4] += s
         k = state[0]
         if k >= tog_row.size:
             state[2] += nfev
             return status, n_out, t, h, nfev, nsteps, fired, teval_i
-        if status == EVENT and fired >= rel_first:
+        if status == EVENT and fired >= rel_first and t_hit[0] < t_bound:
+            # (a crossing at the bound itself ends the call: the event loop takes it, and the time stop with it)
             r = fired - rel_first
             t_at = t_hit[0]
             mid = 0.5 * (t_at + t_bound)
@@ -757,6 +775,8 @@ def segment_toggling(W, fin, st, st_k, st_off, st_slots, y0, t0, bounds, rtol, a
         state[0] = k + 1
         if r < 0:
             state[3] = b + 1
+        state[4] = 0
+        carried[0] = 0
         t = t_at
         y = y_end.copy()
         h = 0.0

@@ -1328,9 +1328,11 @@ class HybridRunner:
     def _kernel_toggles(self) -> bool:
         """Whether the compiled kernels toggle relations and pass time stops inside (`KERNEL_TOGGLES`): RK45
         and BDF segments on the compiled kernels, without output points or a progress bar (whose event
-        functions the kernel does not know)."""
+        functions the kernel does not know), in models whose torn loops are all linear blocks. A Newton block
+        starts from its last solution, and the event loop solves it at an instant more often than the kernel's
+        one evaluation there, so the next part would start from other round-off."""
         return (KERNEL_TOGGLES and (self.method == "RK45" or _is_bdf(self.method)) and self.t_eval is None
-                and not self.progress and isinstance(self.segment_solver, JitSegments))
+                and not self.progress and self._direct_stages and isinstance(self.segment_solver, JitSegments))
 
     def _later_stops(self):
         """The time stops after the segment being set up, up to the run's end (an increasing float array;

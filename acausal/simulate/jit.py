@@ -42,6 +42,8 @@ _BDF_KERNELS = None
 #: sparse LU is faster (`python benchmarks/jit_segments.py --bdf-size`: the chain of B1 at 200 and 400
 #: states).
 BDF_MAX_STATES = 250
+#: output rows kept per model between runs (`JitSegments._outputs`), at most this many bytes
+POOL_BYTES = 32 << 20
 
 
 def _kernels():
@@ -259,6 +261,7 @@ class JitSegments:
         # (`release`); taken out of the memo, so that a run in another thread makes its own
         self._pool = cm._memo["kernel_arrays"].pop("outputs", None) or []
         self._used = []
+        self._pooled = 0                # bytes of this run's buffers kept for the next (`_done`)
         # time stops at which a kernel call passing stops ended, in this model's earlier runs in this
         # process (`HybridRunner._later_stops`)
         self.refused = cm._memo["kernel_arrays"].setdefault("refused_stops", set())
@@ -359,23 +362,25 @@ class JitSegments:
             self._jac = memo["jacobian"] = (jac, sj, rows, cols, np.asarray(group, dtype=np.int64), int(n_groups))
         return self._jac
 
-    def _after_full(self, T, Y, te, steps, t0, t, t1, method, max_step, t_last=None):
-        """A kernel returned FULL after `steps` steps of the segment from t0 (reaching t, on its way to t1, and
-        with toggles on to t_last): the output arrays to call it again with (with output times their rows are
-        all there already; else the rows so far and room for as many again as the rate so far projects to
-        t_last, with a quarter more, at least as many as there are, at most 64 times as many: each refill
-        copies the rows, so a long run does not double its way up from 512), or None when the segment is
-        stalled (`segment.stalled`; the reason is kept for the failure message)."""
+    def _after_full(self, T, Y, te, steps, t0, t, t1, method, max_step, t_last=None, n_out=None):
+        """A kernel returned FULL after `steps` steps of the segment (with toggles: of its current part) from t0,
+        reaching t on its way to t1 (the part's bound), and with toggles on to t_last: the output arrays to
+        call it again with, or None when the segment is stalled (`segment.stalled`; the reason is kept for the
+        failure message). The kernels return FULL at every STALL_STEPS steps of a segment or part, as the Python
+        segments check, and when their rows run out (n_out rows of T's); only then are there more rows: room
+        for as many again as the rate so far projects to t_last (or t1), with a quarter more, at least as many
+        as there are, at most 8 times as many (each refill copies the rows: a long run does not double its way
+        up from 512)."""
         self._stall = stalled(steps, t0, t, t1, method, max_step)
         if self._stall:
             return None
-        if te.size:
+        if te.size or (n_out is not None and n_out < T.size):
             return T, Y
         n = T.size
         end = t1 if t_last is None else t_last
         more = n
         if t > t0 and end > t:
-            more = int(min(max(1.25 * n * (end - t) / (t - t0), n), 64.0 * n))
+            more = int(min(max(1.25 * n * (end - t) / (t - t0), n), 8.0 * n))
         return np.concatenate([T, np.empty(more)]), np.concatenate([Y, np.empty((more, Y.shape[1]))])
 
     def _outputs(self, cap, n):
@@ -391,8 +396,11 @@ class JitSegments:
 
     def _done(self, T, Y):
         """The buffers a kernel call ended with, for the same call of the next run (`release`): kept where they
-        grew past the default 512 rows, up to 64 MB."""
-        self._used.append((T, Y) if 512 < T.size and Y.nbytes <= (64 << 20) else None)
+        have more than the default 512 rows, up to POOL_BYTES for all the calls of a run."""
+        keep = 512 < T.size and self._pooled + Y.nbytes + T.nbytes <= POOL_BYTES
+        if keep:
+            self._pooled += Y.nbytes + T.nbytes
+        self._used.append((T, Y) if keep else None)
 
     def refuse(self, t):
         """A kernel call that was to pass time stops ended at the stop t (the kernel found a mode guard beyond
@@ -409,6 +417,7 @@ class JitSegments:
         if any(b is not None for b in self._used):
             self.cm._memo["kernel_arrays"]["outputs"] = self._used
         self._used = []
+        self._pooled = 0
 
     def _toggle_arrays(self, toggle, t1, n, m):
         """The toggling kernels' extra inputs for `toggle` (see `_kernel`): (rel_first, rel_w, grp_lo, grp_hi),
@@ -426,7 +435,7 @@ class JitSegments:
                 np.empty(k_max, dtype=np.int64), np.empty(k_max, dtype=np.int64), np.empty(k_max),
                 np.empty((k_max, n)), np.empty((k_max, n_full)), np.empty(k_max, dtype=np.int64), np.empty(k_max),
                 np.empty((k_max if record else 0, 3, m)), np.empty(k_max), np.empty((k_max, 2), dtype=np.int64))
-        return (rel_first, rel_w, grp_lo, grp_hi), bounds, tog, np.zeros(4, dtype=np.int64)
+        return (rel_first, rel_w, grp_lo, grp_hi), bounds, tog, np.zeros(5, dtype=np.int64)
 
     def _toggles(self, tog, state, rel_w, w_rel, w_mid, unsolved):
         """The toggles a kernel call made, as the event loop reads them (`HybridRunner._take_toggles`): the
@@ -449,9 +458,7 @@ class JitSegments:
         t0, t1 = float(t_span[0]), float(t_span[1])
         y, atol, gk, gv0, gz, gdir, te = _segment_arrays(y0, atol, guards, t_eval)
         n = y.size
-        t_last = t1 if toggle is None or not len(toggle[6]) else float(toggle[6][-1])
-        # (rows for the whole span the call may run: a BDF refill copies the rows, but computes nothing again)
-        cap = max(te.size + 1, 1) if te.size else _capacity(t0, t_last, max_step)
+        cap = max(te.size + 1, 1) if te.size else _capacity(t0, t1, max_step)
         T, Y = (np.empty(cap), np.empty((cap, n))) if te.size else self._outputs(cap, n)
         S = np.zeros(6)
         S[K.S_FRESH] = 1.0
@@ -475,15 +482,20 @@ class JitSegments:
                 status, n_out, t, fired, te_i = K.bdf_segment(
                     self.ev.W, self.fin, self.st, self.st_k, self.st_off, self.st_slots, y, t, t1, float(rtol),
                     atol, float(max_step), jac, sj, jrows, jcols, jgroup, n_groups, S, D, J, M, piv, nz, cnt, C,
-                    gk, gv0, gz, gdir, g_old, te, te_i, T, Y, n_out, y_end, t_hit)
+                    gk, gv0, gz, gdir, g_old, te, te_i, T, Y, n_out, y_end, t_hit, int(C[K.C_STEPS]))
             else:
                 status, n_out, t, fired, te_i = K.bdf_segment_toggling(
                     self.ev.W, self.fin, self.st, self.st_k, self.st_off, self.st_slots, y, t, bounds, float(rtol),
                     atol, float(max_step), jac, sj, jrows, jcols, jgroup, n_groups, S, D, J, M, piv, nz, cnt, C,
                     gk, gv0, gz, gdir, g_old, te, te_i, T, Y, n_out, y_end, t_hit, *rel, *tog, state)
             if status == K.FULL:
-                grown = self._after_full(T, Y, te, int(C[K.C_STEPS]), t0, t, t1, "BDF", max_step,
-                                         t_last=None if toggle is None else float(bounds[-1]))
+                if toggle is None:
+                    part = (int(C[K.C_STEPS]), t0, t1)
+                else:                            # the current part: since the last toggle, to its bound
+                    k = int(state[0])
+                    part = (int(state[4]), float(tog[2][k - 1]) if k else t0, float(bounds[state[3]]))
+                grown = self._after_full(T, Y, te, part[0], part[1], t, part[2], "BDF", max_step,
+                                         t_last=None if toggle is None else float(bounds[-1]), n_out=n_out)
                 if grown is None:
                     status = K.TOO_SMALL
                     break
@@ -524,6 +536,7 @@ class JitSegments:
             n_out = 1
         y_end = np.empty(n)
         t_hit = np.zeros(2)
+        carry, have = np.empty(n + gk.size), np.zeros(1, dtype=np.int64)   # a FULL call's last derivative and guards
         h, nfev, nsteps, te_i, t = 0.0, 0, 0, 0, t0
         if toggle is not None:
             rel, bounds, tog, state = self._toggle_arrays(toggle, t1, n, gk.size)
@@ -533,17 +546,23 @@ class JitSegments:
             if toggle is None:
                 status, n_out, t, h, f, s, fired, te_i = K.segment(
                     self.ev.W, self.fin, self.st, self.st_k, self.st_off, self.st_slots, y, t, t1, float(rtol),
-                    atol, float(max_step), h, gk, gv0, gz, gdir, te, te_i, T, Y, n_out, y_end, t_hit)
+                    atol, float(max_step), h, gk, gv0, gz, gdir, te, te_i, T, Y, n_out, y_end, t_hit, nsteps,
+                    carry, have)
             else:
                 status, n_out, t, h, f, s, fired, te_i = K.segment_toggling(
                     self.ev.W, self.fin, self.st, self.st_k, self.st_off, self.st_slots, y, t, bounds, float(rtol),
-                    atol, float(max_step), h, gk, gv0, gz, gdir, te, te_i, T, Y, n_out, y_end, t_hit, *rel, *tog,
-                    state)
+                    atol, float(max_step), h, gk, gv0, gz, gdir, te, te_i, T, Y, n_out, y_end, t_hit, carry, have,
+                    *rel, *tog, state)
             nfev += f
             nsteps += s
             if status == K.FULL:
-                grown = self._after_full(T, Y, te, nsteps, t0, t, t1, "RK45", max_step,
-                                         t_last=None if toggle is None else float(bounds[-1]))
+                if toggle is None:
+                    part = (nsteps, t0, t1)
+                else:                            # the current part: since the last toggle, to its bound
+                    k = int(state[0])
+                    part = (int(state[4]), float(tog[2][k - 1]) if k else t0, float(bounds[state[3]]))
+                grown = self._after_full(T, Y, te, part[0], part[1], t, part[2], "RK45", max_step,
+                                         t_last=None if toggle is None else float(bounds[-1]), n_out=n_out)
                 if grown is None:
                     status = K.TOO_SMALL
                     break

@@ -134,8 +134,9 @@ def test_output_buffers_filling_at_any_point_give_the_same_run(name, monkeypatch
     """A kernel call whose output rows run out returns and is called again with more (`jit._capacity`,
     `JitSegments._after_full`); with 3 rows to start with and 3 more at each refill this happens all through
     the run, also where the next part's first row after a toggle finds the rows full (a refill at a toggle's
-    instant): the run is the one with the usual buffers. Only the RK45 kernel evaluates its start again when
-    it is called again (the BDF kernel keeps its state): at most one right-hand side per refill."""
+    instant): the run is the one with the usual buffers, its evaluation counts included (a kernel called again
+    continues from the derivative and guards it kept, or from the BDF state: it does not evaluate the point
+    again)."""
     from acausal.simulate import jit
     cm, t_end, opts = _case(name)
     plain, on = _run(cm, t_end, opts, monkeypatch, True)
@@ -160,11 +161,7 @@ def test_output_buffers_filling_at_any_point_give_the_same_run(name, monkeypatch
     small, on_small = _run(cm, t_end, opts, monkeypatch, True)
     assert on_small == on and on["stops kept"] > 0 and len(refills) > 200
     assert set(refills) & set(times)          # refills at a toggle's instant
-    _same_run(plain, small, nfev=False)
-    if opts.get("method", "RK45") == "RK45":
-        assert plain.stats["nfev"] < small.stats["nfev"] <= plain.stats["nfev"] + len(refills)
-    else:
-        assert small.stats["nfev"] == plain.stats["nfev"]
+    _same_run(plain, small)                   # the evaluation counts included
 
 
 @pytest.mark.parametrize("name", ["dct_shift", "msl.backlash", "clutch_hydraulics"])
@@ -295,3 +292,109 @@ def test_a_time_stop_an_earlier_run_ended_a_call_at_is_not_passed_again(monkeypa
     assert passed and not any(passed)
     _same_run(plain, first)
     _same_run(plain, second)
+
+
+def _stiff_after_half():
+    """One relation (x < 100) and a time condition that makes der(w) = -1e12 w after t = 0.5 s: RK45 stalls
+    in the part after the time stop."""
+    from acausal import Component, Eq, Piecewise, Variable, der, t
+
+    class Stiff(Component):
+        x = Variable(unit="1", prefer_state=True)
+        w = Variable(unit="1", prefer_state=True)
+
+        def equations(self):
+            return [*super().equations(), Eq(der(self.x), Piecewise((1.0, self.x < 100.0), (2.0, True))),
+                    Eq(der(self.w), -Piecewise((1.0, t < 0.5), (1e12, True)) * self.w)]
+    m = ac.Model("stiff_after_half")
+    m.add(Stiff("s"))
+    return ac.compile_model(m)
+
+
+def _stall_message(cm, **kw):
+    with pytest.raises(ac.errors.SimulationError) as err:
+        ac.simulate(cm, 1.0, x0={"s.x": 0.0, "s.w": 1.0}, **kw)
+    return str(err.value).splitlines()[0]
+
+
+def test_a_segment_that_stalls_after_a_passed_time_stop_is_stopped_as_without_it(monkeypatch):
+    """The stall check counts the steps of the part after the last toggle, from its start to its bound, as the
+    event loop's segment after that time event would: the same error, at the same step, with the time stops
+    passed inside or not, and on a second run of the model (whose kernel calls start with the rows the
+    first grew to), and with 3 output rows to start with."""
+    from acausal.simulate import jit
+    cm = _stiff_after_half()
+    monkeypatch.setattr(events, "KERNEL_TIME_STOPS", False)
+    plain = _stall_message(cm)
+    monkeypatch.setattr(events, "KERNEL_TIME_STOPS", True)
+    assert "100000 steps" in plain and "from t = 0.5 s" in plain
+    assert _stall_message(cm) == plain
+    assert _stall_message(cm) == plain
+    monkeypatch.setattr(jit, "_capacity", lambda *a: 3)
+    monkeypatch.setattr(jit.JitSegments, "_outputs", lambda self, cap, n: (np.empty(cap), np.empty((cap, n))))
+    assert _stall_message(cm) == plain
+
+
+def test_a_torn_newton_loop_keeps_every_instant_in_the_event_loop(monkeypatch):
+    """A model with a Newton block (MSL LossyGearDemo1's gear with a pulsed load: time events and relations):
+    the kernels make no toggles for it (the event loop solves the block at an instant more often than the
+    kernel would, and the block starts from its last solution), so its run is the event loop's."""
+    from acausal.library.blocks import Pulse, Sine
+    from acausal.library.rotational import Fixed, Inertia, LossyGear, Torque
+    m = ac.Model("lossy_gear_pulse")
+    fixed = m.add(Fixed("fixed"))
+    drive = m.add(Sine("drive", amplitude=10.0, f=1.0))
+    load = m.add(Pulse("load", offset=-10.0, amplitude=0.5, period=0.037, width=50.0, start_time=0.01))
+    t1, t2 = m.add(Torque("torque1", use_support=True)), m.add(Torque("torque2", use_support=True))
+    j1, j2 = m.add(Inertia("j1", J=1.0)), m.add(Inertia("j2", J=1.5))
+    gear = m.add(LossyGear("gear", ratio=2.0, loss_table=((0.0, 0.5, 0.5, 0.0, 0.0),), use_support=True))
+    m.connect(drive.y, t1.tau)
+    m.connect(load.y, t2.tau)
+    m.connect(t1.flange, j1.flange_a)
+    m.connect(j1.flange_b, gear.flange_a)
+    m.connect(gear.flange_b, j2.flange_a)
+    m.connect(j2.flange_b, t2.flange)
+    m.connect(t1.support, t2.support, gear.support, fixed.flange)
+    cm = ac.compile_model(m)
+    from acausal.compiler.stages import LinearStage
+    assert any(not isinstance(s, LinearStage) for s in cm.numeric.stages)
+    opts = dict(rtol=1e-8, x0={"j2.phi": 0.0, "j2.w": 0.0})
+    for method in ("RK45", "BDF"):
+        plain, off = _run(cm, 0.5, dict(opts, method=method), monkeypatch, False)
+        fast, on = _run(cm, 0.5, dict(opts, method=method), monkeypatch, True)
+        assert on["made"] == 0 and len(fast.events) >= 4
+        _same_run(plain, fast)
+    from acausal.simulate.evaluator import parameter_vector, time_event_times
+    assert len(time_event_times(cm, parameter_vector(cm, None), 0.0, 0.5)) > 20      # the pulses' edges
+
+
+@pytest.mark.parametrize("method", ["RK45", "BDF"])
+def test_a_relation_crossing_at_a_time_stop_ends_the_kernel_call(method, monkeypatch):
+    """A relation (x > c) that crosses a few round-offs before a step input's time event at c: the crossing
+    is found at the stop itself; the kernel does not toggle it there (that would start a part of no length
+    after it), the event loop takes the instant as it does without toggles: the same run."""
+    from acausal import Component, Eq, Input, Parameter, Piecewise, Variable, der
+    from acausal.library.blocks import Step
+
+    class Clock(Component):
+        c = Parameter(unit="1", default=1.0)
+        u = Input(unit="1")
+        x = Variable(unit="1", prefer_state=True)
+        z = Variable(unit="1", prefer_state=True)
+
+        def equations(self):
+            return [*super().equations(), Eq(der(self.x), 1.0),
+                    Eq(der(self.z), Piecewise((1.0, self.x > self.c), (0.0, True)) + self.u)]
+    compared = 0
+    for c in (0.5, 1.0, 0.75, 1.5):
+        m = ac.Model("cross_at_stop")
+        k = m.add(Clock("k", c=float(c - np.spacing(c))))
+        s = m.add(Step("s", start_time=c, height=2.0))
+        m.connect(s.y, k.u)
+        cm = ac.compile_model(m)
+        opts = dict(method=method, x0={"k.x": 0.0, "k.z": 0.0})
+        plain, _ = _run(cm, 3.0, opts, monkeypatch, False)
+        fast, _ = _run(cm, 3.0, opts, monkeypatch, True)
+        _same_run(plain, fast)
+        compared += 1
+    assert compared == 4
