@@ -257,6 +257,7 @@ class JitSegments:
         self.stats = {"kernel": 0, "python": 0, "samples": 0}
         self._jac = None                # the BDF kernel's Jacobian description, on first use
         self._tog_buffers = {}          # the toggling kernels' record arrays (`_toggle_arrays`)
+        self._carries = {}              # the RK45 kernel's carry arrays (`_carry`)
         # output rows: the kernel calls of the last finished run of this model in this process left theirs
         # (`release`); taken out of the memo, so that a run in another thread makes its own
         self._pool = cm._memo["kernel_arrays"].pop("outputs", None) or []
@@ -382,6 +383,15 @@ class JitSegments:
         if t > t0 and end > t:
             more = int(min(max(1.25 * n * (end - t) / (t - t0), n), 8.0 * n))
         return np.concatenate([T, np.empty(more)]), np.concatenate([Y, np.empty((more, Y.shape[1]))])
+
+    def _carry(self, size):
+        """The RK45 kernel's carry (derivative and guards of the point a FULL call reached) and its flag, cleared:
+        one pair per size, reused by every call (a call reads it only after the FULL of the same call)."""
+        got = self._carries.get(size)
+        if got is None:
+            got = self._carries[size] = (np.empty(size), np.zeros(1, dtype=np.int64))
+        got[1][0] = 0
+        return got
 
     def _outputs(self, cap, n):
         """Output rows (T, Y) for the next kernel call: the buffer the same call of the model's last finished
@@ -536,7 +546,7 @@ class JitSegments:
             n_out = 1
         y_end = np.empty(n)
         t_hit = np.zeros(2)
-        carry, have = np.empty(n + gk.size), np.zeros(1, dtype=np.int64)   # a FULL call's last derivative and guards
+        carry, have = self._carry(n + gk.size)   # a FULL call's last derivative and guards
         h, nfev, nsteps, te_i, t = 0.0, 0, 0, 0, t0
         if toggle is not None:
             rel, bounds, tog, state = self._toggle_arrays(toggle, t1, n, gk.size)
