@@ -398,6 +398,8 @@ class JitSegments:
         run grew to, where it has room for `cap` rows of n states, else new ones. A long segment then fills
         rows already in memory instead of allocating and copying its way up from `_capacity`'s guess on
         every run (fresh pages cost a fault each on first write)."""
+        if not self._pool:
+            return np.empty(cap), np.empty((cap, n))
         i = len(self._used)
         got = self._pool[i] if i < len(self._pool) else None
         if got is not None and got[1].shape[1] == n and got[0].size >= cap:
@@ -407,7 +409,10 @@ class JitSegments:
     def _done(self, T, Y):
         """The buffers a kernel call ended with, for the same call of the next run (`release`): kept where they
         have more than the default 512 rows, up to POOL_BYTES for all the calls of a run."""
-        keep = 512 < T.size and self._pooled + Y.nbytes + T.nbytes <= POOL_BYTES
+        if T.size <= 512:
+            self._used.append(None)
+            return
+        keep = self._pooled + Y.nbytes + T.nbytes <= POOL_BYTES
         if keep:
             self._pooled += Y.nbytes + T.nbytes
         self._used.append((T, Y) if keep else None)
