@@ -288,8 +288,13 @@ class RhsEvaluator:
                 for s in self.num.stages:
                     s.run_batch(Wm)
             else:
+                # a Newton block starts from the last solution: each point from the one before it, as along
+                # the integration (from a solution far away, at a kink of a friction law, it can end at a
+                # point of the wrong branch)
                 for k in range(n_pts):
                     col = Wm[:, k].copy()
+                    if k:
+                        col[self.zs] = Wm[self.zs, k - 1]
                     self.num.evaluate(col)
                     Wm[self.zs, k] = col[self.zs]
         return Wm

@@ -589,6 +589,22 @@ def test_simultaneous_breakaway_does_not_slide_against_its_speed(hang_guard):
 #: generated cases that failed (valid models rejected or energy off) and what was wrong; each now simulates
 #: with the energy balance and non-negative loss powers (run_case)
 REGRESSIONS = {
+    # Found by the slow random run (session 13), and rejected the same way by session 12's code: a speed source
+    # winds a spring to j1, held to ground by a clutch and geared (LossyGear, ratio 2) to j2, held by another;
+    # the gear breaks away at t = 0.0503 s. The run itself was fine (three breakaways), but the observed values
+    # were not: each point's Newton block (the three friction elements' path parameters, rank-deficient while
+    # all stick) started from the run's last solution, and at the breakaway point that start led to a
+    # contradicting residual of 0.333 ("Inconsistent algebraic loop"). Each point now starts from the one
+    # before it, as along the integration (`RhsEvaluator.work_matrix`).
+    'stuck_lossy_gear_between_two_clutches': {
+        'inertias': [{'J': 1.0, 'w0': 0.0}, {'J': 1.0, 'w0': 0.0}, {'J': 1.0, 'w0': 0.0}],
+        'couplings': [{'kind': 'SpringDamper', 'c': 10.0, 'd': 0.0},
+                      {'kind': 'LossyGear', 'ratio': 2.0, 'loss_table': ((0.0, 0.5, 0.5, 0.0, 0.5),)}],
+        'grounds': [{'at': 1, 'kind': 'Clutch', 'fn_max': 1.0, 'mu_pos': ((0.0, 0.5), (50.0, 0.5)),
+                     'signal': {'amplitude': 0.0, 'f': 1.0, 'phase': 0.0, 'offset': 1.0}},
+                    {'at': 2, 'kind': 'Clutch', 'fn_max': 1.0, 'mu_pos': ((0.0, 0.5), (50.0, 0.5)),
+                     'signal': {'amplitude': 0.0, 'f': 1.0, 'phase': 0.0, 'offset': 1.0}}],
+        'torques': [], 'speed': {'at': 0, 'w': 2.0, 'f_crit': 5.0}, 'invalid': None},
     # the 'LossyGear energy balance' case: a backlash contact began and ended inside one RK45 step, so the spring
     # energy appeared without work
     'missed_backlash_contact': {'inertias': [{'J': 0.010000000000000002, 'w0': -1.1},
