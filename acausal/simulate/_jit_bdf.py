@@ -30,7 +30,7 @@ import numpy as np
 from numba import njit
 
 from ._jit_kernels import (BDF, EVENT, FULL, GRID, REACHED, TOO_SMALL, UNSOLVED, _guard_values, _interp, _scan,
-                           call_llvm, evaluate, make_toggle, record_toggle)
+                           call_llvm, evaluate, make_toggle, record_toggle, toggle_kind)
 from .bdf import _ALPHA, _ERROR_CONST, _GAMMA, MAX_FACTOR, MAX_ORDER, MIN_FACTOR, NEWTON_MAXITER
 from .segment import STALL_STEPS
 
@@ -775,18 +775,8 @@ def bdf_segment_toggling(W, fin, st, st_k, st_off, st_slots, y0, t0, bounds, rto
         k = state[0]
         if k >= tog_row.size:
             return status, n_out, t, fired, teval_i
-        if status == EVENT and fired >= rel_first and t_hit[0] < t_bound:
-            # (a crossing at the bound itself ends the call: the event loop takes it, and the time stop with it)
-            r = fired - rel_first
-            t_at = t_hit[0]
-            mid = 0.5 * (t_at + t_bound)
-            guarded = False
-        elif status == REACHED and b + 1 < bounds.size:
-            r = -1
-            t_at = t
-            mid = 0.5 * (t_bound + bounds[b + 1])
-            guarded = True
-        else:
+        r, t_at, mid, guarded = toggle_kind(status, fired, rel_first, t_hit, t_bound, bounds, b)
+        if r == -2:
             return status, n_out, t, fired, teval_i
         if not make_toggle(r, t_at, y_end, mid, W, fin, st, st_k, st_off, st_slots, buf, out, gk, gv0, gz, gdir,
                            rel_first, rel_w, grp_lo, grp_hi, guarded):

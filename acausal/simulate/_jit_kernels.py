@@ -624,7 +624,9 @@ def make_toggle(r, t_at, y_at, mid, W, fin, st, st_k, st_off, st_slots, buf, out
             if not math.isfinite(out[i]):
                 ok = False
                 break
-    if ok and guarded:
+    v0 = np.zeros(m)                  # the start offsets of the part after it
+    beyond = False                    # a guard it would watch already crossed
+    if ok:
         for i in range(rel_first):
             v = out[gk[i]]
             if v > 0.0:
@@ -632,17 +634,17 @@ def make_toggle(r, t_at, y_at, mid, W, fin, st, st_k, st_off, st_slots, buf, out
                 for j in range(grp_lo[i], grp_hi[i]):
                     if abs(out[j]) > big:
                         big = abs(out[j])
-                if v > 1e-9 * big:
-                    ok = False
-                    break
-        if ok:
-            for i in range(rel_first, m):
-                s0 = out[gk[i]]
-                side = W[rel_w[i - rel_first]] == 1.0        # (true: its guard below 0)
-                if (side and s0 > 0.0) or (not side and s0 < 0.0):
-                    ok = False
-                    break
-    if not ok:
+                if v <= 1e-9 * big:
+                    v0[i] = v
+                else:
+                    beyond = True
+        for i in range(rel_first, m):
+            s0 = out[gk[i]]
+            side = W[rel_w[i - rel_first]] == 1.0        # (true: its guard below 0)
+            if (side and s0 > 0.0) or (not side and s0 < 0.0):
+                v0[i] = s0
+                beyond = True
+    if not ok or (guarded and beyond):
         if r >= 0:
             W[ws] = old_value
         W[1] = old_mid
@@ -652,22 +654,22 @@ def make_toggle(r, t_at, y_at, mid, W, fin, st, st_k, st_off, st_slots, buf, out
         true_side = W[ws] == 1.0
         gz[f] = -1e-300 if true_side else 1e-300
         gdir[f] = 1.0 if true_side else -1.0
-    for i in range(rel_first):
-        v = out[gk[i]]
-        v0 = 0.0
-        if v > 0.0:
-            big = 1.0
-            for j in range(grp_lo[i], grp_hi[i]):
-                if abs(out[j]) > big:
-                    big = abs(out[j])
-            if v <= 1e-9 * big:
-                v0 = v
-        gv0[i] = v0
-    for i in range(rel_first, m):
-        s0 = out[gk[i]]
-        side = W[rel_w[i - rel_first]] == 1.0
-        gv0[i] = s0 if ((side and s0 > 0.0) or (not side and s0 < 0.0)) else 0.0
+    gv0[:] = v0
     return True
+
+
+@njit(cache=True, error_model="numpy")
+def toggle_kind(status, fired, rel_first, t_hit, t_bound, bounds, b):
+    """What a kernel call that ended with `status` at bound b of `bounds` toggles (`segment_toggling`,
+    `_jit_bdf.bdf_segment_toggling`): (relation, instant, time midpoint after it, whether to refuse a point
+    beyond a guard) for a relation's crossing before the bound, (-1, the bound, ...) for a time stop short of
+    the last bound, else relation -2: nothing (a mode guard's crossing, the last bound, a crossing at the bound
+    itself, which the event loop takes with the time stop)."""
+    if status == EVENT and fired >= rel_first and t_hit[0] < t_bound:
+        return fired - rel_first, t_hit[0], 0.5 * (t_hit[0] + t_bound), False
+    if status == REACHED and b + 1 < bounds.size:
+        return -1, t_bound, 0.5 * (t_bound + bounds[b + 1]), True
+    return -2, 0.0, 0.0, False
 
 
 @njit(cache=True, error_model="numpy")
@@ -751,18 +753,8 @@ def segment_toggling(W, fin, st, st_k, st_off, st_slots, y0, t0, bounds, rtol, a
         if k >= tog_row.size:
             state[2] += nfev
             return status, n_out, t, h, nfev, nsteps, fired, teval_i
-        if status == EVENT and fired >= rel_first and t_hit[0] < t_bound:
-            # (a crossing at the bound itself ends the call: the event loop takes it, and the time stop with it)
-            r = fired - rel_first
-            t_at = t_hit[0]
-            mid = 0.5 * (t_at + t_bound)
-            guarded = False
-        elif status == REACHED and b + 1 < bounds.size:
-            r = -1
-            t_at = t
-            mid = 0.5 * (t_bound + bounds[b + 1])
-            guarded = True
-        else:
+        r, t_at, mid, guarded = toggle_kind(status, fired, rel_first, t_hit, t_bound, bounds, b)
+        if r == -2:
             state[2] += nfev
             return status, n_out, t, h, nfev, nsteps, fired, teval_i
         if not make_toggle(r, t_at, y_end, mid, W, fin, st, st_k, st_off, st_slots, buf, out, gk, gv0, gz, gdir,

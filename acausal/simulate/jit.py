@@ -465,6 +465,30 @@ class JitSegments:
             return _NO_TOGGLES
         return tuple(a[:k] for a in tog) + (self,)
 
+    @staticmethod
+    def _part(state, tog, bounds, t0):
+        """(steps, start, bound) of a toggling call's current part: since its last toggle, to its bound."""
+        k = int(state[0])
+        return int(state[4]), float(tog[2][k - 1]) if k else t0, float(bounds[state[3]])
+
+    def _end_call(self, T, Y, te, toggling, unsolved, t_hit):
+        """A kernel call's end: its output rows kept for the next run (`_done`), its toggles (`_toggles` of
+        `toggling` = (records, state, relation slots, their values and the time midpoint before the call);
+        None without toggling), its guard samples counted; False where the call is UNSOLVED (the Python path
+        runs the segment)."""
+        if not te.size:
+            self._done(T, Y)
+        toggles = None
+        if toggling is not None:
+            toggles = self._toggles(*toggling, unsolved)
+            if toggles is None:
+                return False
+        if unsolved:
+            return False
+        self.stats["samples"] += int(t_hit[1])
+        self._last_samples = int(t_hit[1])
+        return toggles
+
     def _bdf_kernel(self, t_span, y0, rtol, atol, max_step, guards, t_eval, toggle=None):
         """The BDF kernel on one segment; with `toggle` (see `_kernel`) the toggling kernel
         (`_jit_bdf.bdf_segment_toggling`), whose toggles are the result's eleventh item (else None)."""
@@ -504,12 +528,8 @@ class JitSegments:
                     atol, float(max_step), jac, sj, jrows, jcols, jgroup, n_groups, S, D, J, M, piv, nz, cnt, C,
                     gk, gv0, gz, gdir, g_old, te, te_i, T, Y, n_out, y_end, t_hit, *rel, *tog, state)
             if status == K.FULL:
-                if toggle is None:
-                    part = (int(C[K.C_STEPS]), t0, t1)
-                else:                            # the current part: since the last toggle, to its bound
-                    k = int(state[0])
-                    part = (int(state[4]), float(tog[2][k - 1]) if k else t0, float(bounds[state[3]]))
-                grown = self._after_full(T, Y, te, part[0], part[1], t, part[2], "BDF", max_step,
+                part = (int(C[K.C_STEPS]), t0, t1) if toggle is None else self._part(state, tog, bounds, t0)
+                grown = self._after_full(T, Y, te, *part[:2], t, part[2], "BDF", max_step,
                                          t_last=None if toggle is None else float(bounds[-1]), n_out=n_out)
                 if grown is None:
                     status = K.TOO_SMALL
@@ -519,17 +539,10 @@ class JitSegments:
                     y = y_end.copy()             # a fresh start after a toggle starts from its point
                 continue
             break
-        if not te.size:
-            self._done(T, Y)
-        toggles = None
-        if toggle is not None:
-            toggles = self._toggles(tog, state, rel[1], w_rel, w_mid, status == K.UNSOLVED)
-            if toggles is None:
-                return None
-        if status == K.UNSOLVED:
+        toggles = self._end_call(T, Y, te, None if toggle is None else (tog, state, rel[1], w_rel, w_mid),
+                                 status == K.UNSOLVED, t_hit)
+        if toggles is False:
             return None
-        self.stats["samples"] += int(t_hit[1])
-        self._last_samples = int(t_hit[1])
         return (int(status), T[:n_out], Y[:n_out].T, int(fired), y_end.copy(), int(C[K.C_FEV]),
                 int(C[K.C_STEPS]), float(t_hit[0]), int(C[K.C_JEV]), int(C[K.C_LU]), toggles)
 
@@ -571,12 +584,8 @@ class JitSegments:
             nfev += f
             nsteps += s
             if status == K.FULL:
-                if toggle is None:
-                    part = (nsteps, t0, t1)
-                else:                            # the current part: since the last toggle, to its bound
-                    k = int(state[0])
-                    part = (int(state[4]), float(tog[2][k - 1]) if k else t0, float(bounds[state[3]]))
-                grown = self._after_full(T, Y, te, part[0], part[1], t, part[2], "RK45", max_step,
+                part = (nsteps, t0, t1) if toggle is None else self._part(state, tog, bounds, t0)
+                grown = self._after_full(T, Y, te, *part[:2], t, part[2], "RK45", max_step,
                                          t_last=None if toggle is None else float(bounds[-1]), n_out=n_out)
                 if grown is None:
                     status = K.TOO_SMALL
@@ -585,16 +594,9 @@ class JitSegments:
                 y = y_end.copy()
                 continue
             break
-        if not te.size:
-            self._done(T, Y)
-        toggles = None
-        if toggle is not None:
-            toggles = self._toggles(tog, state, rel[1], w_rel, w_mid, status == K.UNSOLVED)
-            if toggles is None:
-                return None
-        if status == K.UNSOLVED:
+        toggles = self._end_call(T, Y, te, None if toggle is None else (tog, state, rel[1], w_rel, w_mid),
+                                 status == K.UNSOLVED, t_hit)
+        if toggles is False:
             return None
-        self.stats["samples"] += int(t_hit[1])
-        self._last_samples = int(t_hit[1])
         return (int(status), T[:n_out], Y[:n_out].T, int(fired), y_end.copy(), nfev, nsteps,
                 float(t_hit[0]), toggles)
