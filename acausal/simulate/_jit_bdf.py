@@ -719,7 +719,10 @@ def bdf_segment(W, fin, st, st_k, st_off, st_slots, y0, t0, t_bound, rtol, atol,
             n_out += 1
         else:
             while teval_i < teval.size and teval[teval_i] <= t_stop:
-                _interp(BDF, Q, t, h_abs, yb, teval[teval_i], yb)
+                if teval[teval_i] == t_stop:
+                    yb[:] = y            # the step's state (as the Python path gives it)
+                else:
+                    _interp(BDF, Q, t, h_abs, yb, teval[teval_i], yb)
                 T_out[n_out] = teval[teval_i]
                 Y_out[n_out] = yb
                 n_out += 1

@@ -586,7 +586,10 @@ def segment(W, fin, st, st_k, st_off, st_slots, y0, t0, t_bound, rtol, atol, max
             n_out += 1
         else:
             while teval_i < teval.size and teval[teval_i] <= t_stop:
-                _dense(Q, t_old, hh, y_old, teval[teval_i], yb)
+                if teval[teval_i] == t_stop:
+                    yb[:] = y            # the step's state (as the Python segment gives it)
+                else:
+                    _dense(Q, t_old, hh, y_old, teval[teval_i], yb)
                 T_out[n_out] = teval[teval_i]
                 Y_out[n_out] = yb
                 n_out += 1

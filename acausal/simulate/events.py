@@ -8,6 +8,7 @@ settle (event iteration, capped); too many events in a tiny window raise `Chatte
 
 from __future__ import annotations
 
+import math
 import sys
 from dataclasses import dataclass
 
@@ -157,7 +158,10 @@ def integrate(fun, t_span, y0, *, method, rtol, atol, max_step, events, t_eval, 
                 if sol is None:
                     sol = LazyDense(solver.dense_output)
                 ts.append(step)
-                ys.append(sol(step))
+                pts = np.array(sol(step), dtype=float).reshape(len(y), -1)
+                if step[-1] == t:
+                    pts[:, -1] = y           # a point at the step's end is its state (see segment.solve_segment)
+                ys.append(pts)
                 t_eval_i = t_eval_i_new
     if t_eval is None:
         T, Y = np.array(ts), np.vstack(ys).T
@@ -238,6 +242,21 @@ def _fired_index(sol):
 
 
 _Questions = dict        # the event iteration's memo of the questions components answered "no change" to
+
+
+def _abs_max_1(a) -> float:
+    """max(1.0, float(np.max(np.abs(a)))) of a non-empty array, in Python floats for a few values (1.0 where a
+    value is not a number, as numpy's maximum then is)."""
+    if len(a) > 32:
+        return max(1.0, float(np.max(np.abs(a))))
+    m = 1.0
+    for v in a.tolist():
+        v = abs(v)
+        if v > m:
+            m = v
+        elif v != v:
+            return 1.0
+    return m
 
 
 def _same(a, b) -> bool:
@@ -369,6 +388,7 @@ class HybridRunner:
         self._mode_k = list(mode_k)
         self._direct_stages = direct
         self.scale = scale                          # (read only)
+        self._scale_list = None
 
     # -- discrete state --------------------------------------------------------------------------------
     def _relations(self, full, d, skip=None):
@@ -473,7 +493,7 @@ class HybridRunner:
                 continue
             ng = len(hs.guard_expressions())
             g0, g1 = f0[self.n + off:self.n + off + ng], f1[self.n + off:self.n + off + ng]
-            scale = max(1.0, float(np.max(np.abs(g0))))
+            scale = _abs_max_1(g0)
             for j, active in enumerate(active_guards(hs, d, names)):
                 if active and g0[j] > -1e-9 * scale and not g1[j] < g0[j]:
                     return False
@@ -548,7 +568,10 @@ class HybridRunner:
                     self._settled_key = (t, float(self.ev.W[1]), x.tobytes(), d.tobytes())
                 return d, x, changes
             if self.n_rel:
-                toggled.update(np.flatnonzero(new_d[self._rel_slots] != d[self._rel_slots]).tolist())
+                if self.n_rel <= 16:
+                    toggled.update(i for i, s_ in enumerate(self.rel_slots) if new_d[s_] != d[s_])
+                else:
+                    toggled.update(np.flatnonzero(new_d[self._rel_slots] != d[self._rel_slots]).tolist())
             d = new_d
             initial = False
         comps = sorted({c.component for c in changes[-2 * len(self.hybrid):]})
@@ -685,7 +708,8 @@ class HybridRunner:
         or probes are not finite (a stuck element against a prescribed motion: its constraint torque is a
         division by zero where the loop has no tear to be singular in) is a combination that does not solve."""
         full = self.ev.full(t, x)
-        if np.isfinite(full).all():
+        # (the sum of finite values is finite unless it overflows: then the element-wise test decides)
+        if math.isfinite(sum(full.tolist()) if len(full) <= 64 else full.sum()) or np.isfinite(full).all():
             return full
         g = full[self.n:]
         bad = [h.component for h, off in zip(self.hybrid, self.guard_offsets)
@@ -700,11 +724,14 @@ class HybridRunner:
         """Set variables at a transition: a state directly; any other variable by the least change of the
         states that satisfies it (Gauss-Newton on the observed equations)."""
         num = self.ev.num
-        index = {n: i for i, n in enumerate(num.state_names)}
-        dindex = {n: i for i, n in enumerate(num.discrete_names)}
+        names = self.cm._memo.get("reinit_names")
+        if names is None:
+            names = self.cm._memo["reinit_names"] = ({n: i for i, n in enumerate(num.state_names)},
+                                                     {n: i for i, n in enumerate(num.discrete_names)})
+        index, dindex = names
         self.ev.set_discrete(d)
         # every value is computed from the values before the event (pre), then all are applied
-        values = {name: float(self._value_of(t, x, d, expr)) for name, expr in reinits.items()}
+        values = {name: self._value_of(t, x, d, expr) for name, expr in reinits.items()}
         d = d.copy()
         targets = {}
         for name, val in values.items():
@@ -737,10 +764,18 @@ class HybridRunner:
         x = gauss_newton(g, x, goal, max_iter=8, tol=tol)
         return x, d
 
-    def _value_of(self, t, x, d, expr):
-        import symengine as se
+    def _value_of(self, t, x, d, expr) -> float:
+        """The value of the re-initialisation expression `expr` at (t, x) in modes d, from the values there."""
+        numbers = self.cm._memo.get("reinit_numbers")
+        if numbers is None:
+            numbers = self.cm._memo["reinit_numbers"] = {}      # a number's value: float(expr) once
+        v = numbers.get(expr)
+        if v is not None:
+            return v
         if expr.is_Number:
-            return float(expr)
+            v = numbers[expr] = float(expr)
+            return v
+        import symengine as se
         Wm = self.ev.work_matrix(np.array([t]), x[None, :], d[:, None], np.array([self.ev.W[1]]))
         # compiled, not substituted: symengine leaves sign(atan2(number, number)) unevaluated, and it
         # evaluates x / |x| as x * |x|^-1, which is not exactly +-1
@@ -765,7 +800,8 @@ class HybridRunner:
         self._moved = set()                           # components whose mode changed at the last event instant
         # times, states (points x states), discrete values (runs: rows of values and how many points hold
         # each), segment midpoints, one piece per record
-        self._out = ([], [], [], [])
+        # (the discrete values: their rows and how many points hold each; the segment midpoints: the same)
+        self._out = ([], [], ([], []), ([], []))
         self._nsteps = self._nseg = 0
         if self.hybrid or self.n_rel:
             d, x, _ = self._decide(t0, x, d, True)      # the start modes (recorded in res.modes, not as events)
@@ -843,7 +879,7 @@ class HybridRunner:
             raise self._failure(sol, d)
         xl = sol.y[:, -1] if sol.y.size else x
         # not finite (the largest scaled magnitude is then NaN or inf), or beyond the blow-up bound
-        if len(xl) and not (np.abs(xl) / self.scale).max() <= BLOWUP:
+        if len(xl) and not self._bounded(xl):
             raise self._blowup(float(sol.t[-1]), xl)
         ts, xs = sol.t, sol.y.T
         fired = None
@@ -894,7 +930,7 @@ class HybridRunner:
             r = int(rels[j])
             if not rel_ok[j] or not self._only_toggles(t_j, fulls[j], D[j + 1], r, names):
                 break
-            if ends[j] > starts[j] and not (np.abs(y_all[:, ends[j] - 1]) / self.scale).max() <= BLOWUP:
+            if ends[j] > starts[j] and not self._bounded(y_all[:, ends[j] - 1]):
                 raise self._blowup(float(t_all[ends[j] - 1]), y_all[:, ends[j] - 1].copy())
             self._check_chatter(t_j, [], ("rel", r) if r >= 0 else None)
             kept = j + 1
@@ -907,7 +943,7 @@ class HybridRunner:
             lens = ends[:kept] - starts[:kept]
             self._nsteps += int(np.maximum(lens - 1, 0).sum())
             self._nseg += kept
-            T, X, which, num, M = [], [], [], [], []
+            T, X, which, num, m_vals, m_counts = [], [], [], [], [], []
             for j in range(kept):
                 a, b = starts[j], ends[j]
                 if rels[j] >= 0:
@@ -915,18 +951,22 @@ class HybridRunner:
                     X += [y_all[:, a:b], states[j][:, None], states[j][:, None]]
                     which += [j, j + 1]
                     num += [b - a + 1, 1]
-                    M.append(np.full(b - a + 2, tmids[j]))
+                    m_vals.append(float(tmids[j]))
+                    m_counts.append(b - a + 2)
                 else:
                     T.append(t_all[a:b])
                     X.append(y_all[:, a:b])
                     which.append(j)
                     num.append(b - a)
-                    M.append(np.full(b - a, tmids[j]))
+                    m_vals.append(float(tmids[j]))
+                    m_counts.append(b - a)
             T_out, X_out, D_out, M_out = self._out
             T_out.append(np.concatenate(T))
             X_out.append(np.concatenate(X, axis=1).T)
-            D_out.append((D[np.array(which, dtype=np.intp)], np.array(num, dtype=np.intp)))
-            M_out.append(np.concatenate(M))
+            D_out[0].append(D[np.array(which, dtype=np.intp)])
+            D_out[1].extend(num)
+            M_out[0].extend(m_vals)
+            M_out[1].extend(m_counts)
         d, tmid, start = D[kept], float(tmids[kept]), int(starts[kept]) if kept < n_tog else int(ends[-1])
         if kept < n_tog:
             # the kernel's run after toggle `kept` is not taken: its crossing or time stop ends the segment
@@ -1048,7 +1088,7 @@ class HybridRunner:
         slot = self.n + off + j
         self.ev.set_discrete(d)
         start = gfuns._full(t, x)           # the guard set-up's evaluation at the segment's start
-        band = 1e-12 * max(1.0, float(np.max(np.abs(start[self.n + off:self.n + off + ng]))))
+        band = 1e-12 * _abs_max_1(start[self.n + off:self.n + off + ng])
         if abs(start[slot]) > band:
             return None
         t_hit = float(sol.t_events[k][0])
@@ -1069,8 +1109,10 @@ class HybridRunner:
         T_out, X_out, D_out, M_out = self._out
         T_out.append(ts)
         X_out.append(xs)
-        D_out.append((d[None, :].copy(), (len(ts),)))
-        M_out.append(np.full(len(ts), tmid))
+        D_out[0].append(d[None, :].copy())
+        D_out[1].append(len(ts))
+        M_out[0].append(tmid)
+        M_out[1].append(len(ts))
 
     def _event_instant(self, t, x, d, fired, tmid, stops, t1):
         """Event iteration at the end of a segment; the event point is recorded again with the new values."""
@@ -1098,6 +1140,17 @@ class HybridRunner:
         if not same_d or not same_x:
             self._record(np.array([t]), x[None, :], d_new, tmid)
         return d_new, x
+
+    def _bounded(self, x) -> bool:
+        """Whether every |x_i| / nominal_i is at most BLOWUP (False where one is not a number): in Python floats
+        for the few states most models have (numpy's reduction costs microseconds), the same divisions and
+        comparisons either way."""
+        if len(x) > 32:
+            return bool((np.abs(x) / self.scale).max() <= BLOWUP)
+        sc = self._scale_list
+        if sc is None:
+            sc = self._scale_list = self.scale.tolist()
+        return all(abs(v) / s_ <= BLOWUP for v, s_ in zip(x.tolist(), sc))
 
     def _check_stall(self, t, d, fired):
         """A guard that keeps firing at one instant without changing anything: a ChatteringError."""
@@ -1146,11 +1199,11 @@ class HybridRunner:
         row of values and how many points hold it) and written out once, at the end."""
         T_out, X_out, D_out, M_out = self._out
         if not T_out:                                  # nothing recorded: the start point alone
-            T_out, X_out, D_out, M_out = [np.array([t0])], [x[None, :]], [(d[None, :], (1,))], [np.array([t0])]
+            T_out, X_out, D_out, M_out = [np.array([t0])], [x[None, :]], ([d[None, :]], [1]), ([t0], [1])
         T = np.concatenate(T_out)
-        M = np.concatenate(M_out)
-        rows = np.concatenate([r for r, _ in D_out], axis=0)              # (runs, discrete values)
-        counts = np.concatenate([np.asarray(c, dtype=np.intp) for _, c in D_out])
+        M = np.repeat(np.array(M_out[0], dtype=float), np.array(M_out[1], dtype=np.intp))
+        rows = np.concatenate(D_out[0], axis=0)              # (runs, discrete values)
+        counts = np.array(D_out[1], dtype=np.intp)
         X = np.concatenate(X_out, axis=0)
         cand = np.flatnonzero(T[1:] == T[:-1])
         if len(cand):
@@ -1167,8 +1220,8 @@ class HybridRunner:
                 np.subtract.at(counts, run_of[drop], 1)
         D = np.repeat(rows.T, counts, axis=1)
         modes = {}
-        for h in self.hybrid:
-            modes.update(mode_history(h, D, self.cm.numeric.discrete_names))
+        for h, k in zip(self.hybrid, self._mode_k):
+            modes.update(mode_history(h, D, self.cm.numeric.discrete_names, k))
         return RunOutput(T, X, D, M, self._events, modes, self._nsteps, self._nseg, True, "ok")
 
     def _guard_plan(self, d):
@@ -1203,7 +1256,7 @@ class HybridRunner:
             "h": hs + ["rel"] * self.n_rel, "j": js + list(range(self.n_rel)),
             "zero": np.concatenate([np.full(n_mode, -1e-300), np.where(true_side, -1e-300, 1e-300)]),
             "direction": np.concatenate([np.ones(n_mode), np.where(true_side, 1.0, -1.0)]),
-            "true_side": true_side,
+            "true_side": true_side, "true_side_list": true_side.tolist(),
         }
         plan["slots64"] = plan["slots"].astype(np.int64)
         memo[key] = plan
@@ -1271,7 +1324,7 @@ class HybridRunner:
             for i, v in enumerate(svm):
                 if v > 0.0:
                     a, b = plan["groups"][i]
-                    if v <= 1e-9 * max(1.0, float(np.max(np.abs(start[a:b])))):
+                    if v <= 1e-9 * _abs_max_1(start[a:b]):
                         v0s[i] = v
             # a mode guard of a component that changed mode at the instant this segment starts from, exactly
             # at 0 there and still exactly there over the next instant (a friction element that broke away
@@ -1286,7 +1339,7 @@ class HybridRunner:
                 later = ev.full(t0 + h, x0 + h * start[:self.n])[slots[rest]]
                 for i in rest[later == 0.0]:
                     a, b = plan["groups"][i]
-                    v0s[i] = 1e-12 * max(1.0, float(np.max(np.abs(start[a:b]))))
+                    v0s[i] = 1e-12 * _abs_max_1(start[a:b])
             # a guard that crossed 0 in an earlier run of this segment without leaving the round-off band of
             # its component (`_spurious_crossing`) is measured from the band's edge, and a second guard on the
             # same value re-arms it (ends the segment, no decision) when it leaves the band on the other side
@@ -1299,7 +1352,11 @@ class HybridRunner:
             if self.n_rel:
                 s0 = sv[n_mode:]
                 ts = plan["true_side"]
-                v0s[n_mode:] = np.where((ts & (s0 > 0.0)) | (~ts & (s0 < 0.0)), s0, 0.0)
+                if self.n_rel <= 16:          # (the same comparisons in Python floats)
+                    v0s[n_mode:] = [v if (v > 0.0 if t_ else v < 0.0) else 0.0
+                                    for v, t_ in zip(s0.tolist(), plan["true_side_list"])]
+                else:
+                    v0s[n_mode:] = np.where((ts & (s0 > 0.0)) | (~ts & (s0 < 0.0)), s0, 0.0)
         arrays, hs, js = (plan["slots64"], v0s, plan["zero"], plan["direction"]), plan["h"], plan["j"]
         if rearm:
             idx = [i for i, _ in rearm]
@@ -1347,7 +1404,9 @@ class HybridRunner:
             return _NO_STOPS
         got = getattr(self, "_later_memo", None)
         if got is None or got[0] is not later:
-            stops = np.unique(np.asarray(later, dtype=float))
+            # (the run's stops increase strictly: `time_event_times` sorts and merges them, all before t1)
+            stops = (np.array(later, dtype=float) if all(a < b for a, b in zip(later, later[1:]))
+                     else np.unique(np.asarray(later, dtype=float)))
             refused = getattr(self.segment_solver, "refused", ())
             if refused:
                 if self._seg_end in refused:

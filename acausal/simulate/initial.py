@@ -55,6 +55,48 @@ def _one_by_one(J, r) -> bool:
     return j != 0.0 and math.isfinite(j) and math.isfinite(v)
 
 
+SMALL_SQUARE = 4         # square steps up to this size: Gaussian elimination in Python floats (`_square_solve`)
+
+
+def _square_solve(J, r):
+    """The solution s of J s = -r for a small square J by Gaussian elimination with partial pivoting in Python
+    floats (numpy's least-squares solve costs 15 us of set-up on a 2 x 2), or None where J is not clearly
+    regular (a pivot below 1e-10 of the largest, or a value that is not finite): the least-squares solve then
+    gives its minimum-norm step. For a regular J both are the one solution, up to round-off; elimination
+    leaves the zeros of a triangular J's solution exact (the least-squares solve left 1e-15 where a
+    start value was exact, and a further evaluation put it back)."""
+    A = J.tolist()
+    b = [-v for v in r.tolist()]
+    n = len(b)
+    if not all(math.isfinite(v) for row in A for v in row) or not all(map(math.isfinite, b)):
+        return None
+    big = max(abs(v) for row in A for v in row)
+    if big == 0.0:
+        return None
+    for c in range(n):
+        p = max(range(c, n), key=lambda i: abs(A[i][c]))
+        if abs(A[p][c]) <= 1e-10 * big:
+            return None
+        if p != c:
+            A[c], A[p] = A[p], A[c]
+            b[c], b[p] = b[p], b[c]
+        piv = A[c][c]
+        for i in range(c + 1, n):
+            f = A[i][c] / piv
+            if f != 0.0:
+                row, prow = A[i], A[c]
+                for j in range(c + 1, n):
+                    row[j] -= f * prow[j]
+                b[i] -= f * b[c]
+    out = [0.0] * n
+    for c in range(n - 1, -1, -1):
+        v = b[c]
+        for j in range(c + 1, n):
+            v -= A[c][j] * out[j]
+        out[c] = v / A[c][c]
+    return np.array(out)
+
+
 def gauss_newton(g, x, goal, *, max_iter: int, tol: float, weights=None, step_tol: float | None = None,
                  accept=None):
     """Least-change solution of g(x) = 0 near `x` by Gauss-Newton with forward-difference Jacobians.
@@ -85,9 +127,15 @@ def gauss_newton(g, x, goal, *, max_iter: int, tol: float, weights=None, step_to
     cols = np.arange(1, k + 1)
     step = np.zeros(n)
     for it in range(max_iter):
-        h = 1e-7 * (1.0 + np.abs(x[move]))
+        # forward-difference steps of about 1e-7 (1 + |x|), rounded down to a power of two and divided by the
+        # difference they make in x: for a residual linear in the states with coefficients such as 1 or -1
+        # (a speed that is a sum of relative speeds) the differences are then exact, so is the Jacobian, and
+        # one step solves (with the step 1e-7 (1 + |x|) itself the Jacobian was off by its round-off, 1e-7,
+        # and the solve took a third evaluation)
+        h = np.ldexp(1.0, np.frexp(1e-7 * (1.0 + np.abs(x[move])))[1] - 1)
         X = np.repeat(x[:, None], k + 1, axis=1)
         X[move, cols] += h
+        h = X[move, cols] - x[move]
         G = g(X)
         r = G[:, 0]
         if it == 0 and accept is not None and accept(r):
@@ -99,11 +147,14 @@ def gauss_newton(g, x, goal, *, max_iter: int, tol: float, weights=None, step_to
         J = (G[:, 1:] - r[:, None]) / h
         if w_move is not None:
             J = J * w_move
+        step_s = None
         if J.shape == (1, 1) and _one_by_one(J, r):
             # one target, one moving state: LAPACK's least-squares solve of a 1 x 1 system is -r * (1 / J) to
             # the bit (its SVD is |J| with signs of one); without its microseconds of set-up
             step_s = np.array([-float(r[0]) * (1.0 / float(J[0, 0]))])
-        else:
+        elif J.shape[0] == J.shape[1] <= SMALL_SQUARE:
+            step_s = _square_solve(J, r)
+        if step_s is None:
             step_s = np.linalg.lstsq(J, -r, rcond=None)[0]
         if w_move is not None:
             step_s = w_move * step_s

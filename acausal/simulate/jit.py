@@ -212,13 +212,21 @@ def _guard_arrays(guards):
             np.array([g.zero for g in guards], dtype=float), np.array([g.direction for g in guards], dtype=float))
 
 
-def _segment_arrays(y0, atol, guards, t_eval):
+def _segment_arrays(y0, atol, guards, t_eval, memo=None):
     """The kernels' inputs of one segment: the state, atol per state, the guards' slots, start offsets,
-    values at exactly 0 and directions (`_guard_arrays`), and the output times (empty: every step)."""
+    values at exactly 0 and directions (`_guard_arrays`), and the output times (empty: every step).
+    `memo` (a list, or None): the last atol given and its array, reused while the same object comes (a run
+    passes one atol to all its segments; the kernels only read it)."""
     y = np.array(y0, dtype=float)
-    atol = np.asarray(atol, dtype=float)
-    atol = np.full(y.size, float(atol)) if atol.ndim == 0 else np.ascontiguousarray(
-        np.broadcast_to(atol, (y.size,)))
+    if memo and memo[0] is atol and memo[1].size == y.size:
+        atol = memo[1]
+    else:
+        given = atol
+        atol = np.asarray(atol, dtype=float)
+        atol = np.full(y.size, float(atol)) if atol.ndim == 0 else np.ascontiguousarray(
+            np.broadcast_to(atol, (y.size,)))
+        if memo is not None:
+            memo[:] = [given, atol]
     gk, gv0, gz, gdir = _guard_arrays(guards)
     te = _NO_OUTPUT if t_eval is None else np.ascontiguousarray(t_eval, dtype=float)
     return y, atol, gk, gv0, gz, gdir, te
@@ -258,6 +266,7 @@ class JitSegments:
         self._jac = None                # the BDF kernel's Jacobian description, on first use
         self._tog_buffers = {}          # the toggling kernels' record arrays (`_toggle_arrays`)
         self._carries = {}              # the RK45 kernel's carry arrays (`_carry`)
+        self._atol = []                 # the last atol and its array (`_segment_arrays`)
         # output rows: the kernel calls of the last finished run of this model in this process left theirs
         # (`release`); taken out of the memo, so that a run in another thread makes its own
         self._pool = cm._memo["kernel_arrays"].pop("outputs", None) or []
@@ -495,7 +504,7 @@ class JitSegments:
         K = _bdf_kernels()
         jac, sj, jrows, jcols, jgroup, n_groups = self._jacobian()
         t0, t1 = float(t_span[0]), float(t_span[1])
-        y, atol, gk, gv0, gz, gdir, te = _segment_arrays(y0, atol, guards, t_eval)
+        y, atol, gk, gv0, gz, gdir, te = _segment_arrays(y0, atol, guards, t_eval, self._atol)
         n = y.size
         cap = max(te.size + 1, 1) if te.size else _capacity(t0, t1, max_step)
         T, Y = (np.empty(cap), np.empty((cap, n))) if te.size else self._outputs(cap, n)
@@ -554,7 +563,7 @@ class JitSegments:
         the result's ninth item (`_toggles`), else None."""
         K = _kernels()
         t0, t1 = float(t_span[0]), float(t_span[1])
-        y, atol, gk, gv0, gz, gdir, te = _segment_arrays(y0, atol, guards, t_eval)
+        y, atol, gk, gv0, gz, gdir, te = _segment_arrays(y0, atol, guards, t_eval, self._atol)
         n = y.size
         cap = max(te.size, 1) if te.size else _capacity(t0, t1, max_step)
         T, Y = (np.empty(cap), np.empty((cap, n))) if te.size else self._outputs(cap, n)

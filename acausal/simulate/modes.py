@@ -123,10 +123,14 @@ def rest_candidate(spec, vals, d, discrete_names, k=None):
     return None if new is None or new == label else new
 
 
-def mode_history(spec, D, discrete_names) -> dict:
-    """Component -> array of its mode labels, from the discrete rows `D` of a result."""
-    row = D[discrete_names.index(spec.mode_var)]
-    return {spec.component: np.array(spec.labels, dtype=object)[np.rint(row).astype(int)]}
+def mode_history(spec, D, discrete_names, k=None) -> dict:
+    """Component -> array of its mode labels, from the discrete rows `D` of a result (`k`: the row of its mode
+    variable, looked up when not given)."""
+    row = D[discrete_names.index(spec.mode_var) if k is None else k]
+    labels = spec.__dict__.get("_label_array")
+    if labels is None:                      # (plain data, which does not change after the compile)
+        labels = spec.__dict__["_label_array"] = np.array(spec.labels, dtype=object)
+    return {spec.component: labels[np.rint(row).astype(int)]}
 
 
 def relation_value(g: float, current: float, strict: bool, *, initial: bool, scale: float = 0.0) -> float:

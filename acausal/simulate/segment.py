@@ -302,7 +302,13 @@ def solve_segment(fun, t_span, y0, method="RK45", *, rtol=1e-3, atol=1e-6, max_s
                 if sol is None:
                     sol = _Dense(t_old, t - t_old, K.T.dot(P), y_old)
                 ts.append(t_eval[t_eval_i:t_eval_i_new])
-                ys.append(sol(t_eval[t_eval_i:t_eval_i_new]))
+                pts = sol(t_eval[t_eval_i:t_eval_i_new])
+                if t_eval[t_eval_i_new - 1] == t_stop:
+                    # an output point at the step's end is the step's state (the dense output there differs
+                    # by round-off), so that output points do not change the run: a segment's last point
+                    # starts the next
+                    pts[:, -1] = y
+                ys.append(pts)
                 t_eval_i = t_eval_i_new
         if status == 1:
             t = t_stop

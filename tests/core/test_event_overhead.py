@@ -426,8 +426,11 @@ def _assemble_point_by_point(runner, t0, x, d):
     T_out, X_out, D_out, M_out = runner._out
     T = np.concatenate(T_out)
     X = np.vstack(X_out)
-    D = np.hstack([np.repeat(np.asarray(r).T, np.asarray(c, dtype=np.intp), axis=1) for r, c in D_out])
-    M = np.concatenate(M_out)
+    rows, counts = D_out                          # rows of discrete values, how many points hold each
+    D = np.hstack([np.asarray(r).T for r in rows])
+    D = np.hstack([np.repeat(D[:, i:i + 1], c, axis=1) for i, c in enumerate(counts)])
+    mids, mid_counts = M_out                      # segment midpoints, how many points hold each
+    M = np.concatenate([np.full(c, m) for m, c in zip(mids, mid_counts)])
     dup = (T[1:] == T[:-1]) & np.all(X[1:] == X[:-1], axis=1) & np.all(D[:, 1:] == D[:, :-1], axis=0)
     if runner._has_time_conditions:
         dup &= M[1:] == M[:-1]

@@ -305,16 +305,14 @@ def test_energy_balance(scenario, backlash, drag, meshes):
     # power term would stay. Measured at rtol 1e-6: r_h up to 8.8e-8 of the turnover (tip-out with backlash),
     # r_h - q from 1e-12 to 4e-9; at rtol 1e-8 r_h - q is below 1e-9 (the solver's error).
     r_h = work - stored - lost
-    if drag:
-        w2, s2, l2 = energy_terms(on_steps_and_midpoints(res, (scenario, backlash, t_end, drag, meshes)), m)
-        assert s2 == pytest.approx(stored, abs=1e-12 * scale)          # the same trajectory
-        quadrature = (r_h - (w2 - s2 - l2)) * 4 / 3
-        assert abs(r_h - quadrature) <= 1e-8 * scale, (work, stored, lost, quadrature)
-    else:
-        # The long rattle without drag: on the finer output grid the run takes other steps (58 of 19622 at
-        # tip-out) and drifts apart (1.9e-7 of the turnover in the stored energy), so no estimate; the raw
-        # residual, measured 8.5e-9 (tip-in) and 2.1e-8 (tip-out) of the turnover
-        assert abs(r_h) <= 1e-7 * scale, (work, stored, lost)
+    # The long rattle without drag too: it took other steps on the finer output grid (58 of 19622 at tip-out)
+    # while an output point at a segment's end was the dense output's value there, not the step's state, and the
+    # next segment started from that round-off. Now the steps are the same; measured r_h - q 7e-10 (tip-in)
+    # and 1.7e-9 (tip-out) of the turnover without drag, where the raw residual is 8e-9 and 2.8e-8.
+    w2, s2, l2 = energy_terms(on_steps_and_midpoints(res, (scenario, backlash, t_end, drag, meshes)), m)
+    assert s2 == pytest.approx(stored, abs=1e-12 * scale)          # the same trajectory
+    quadrature = (r_h - (w2 - s2 - l2)) * 4 / 3
+    assert abs(r_h - quadrature) <= 1e-8 * scale, (work, stored, lost, quadrature)
     own = bl.energy_balance(res, scenario, backlash=backlash)
     assert own["residual"] == pytest.approx(work - stored - lost, abs=1e-7 * scale)
     if drag:

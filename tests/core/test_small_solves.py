@@ -1,0 +1,120 @@
+"""The Python-float paths of the event loop and the initial-value solve against the numpy forms they replace
+for the few values a hybrid model has: the same results (bit for bit where the operations are the same), and
+the Gauss-Newton solve of an initial value linear in the states in one step."""
+
+import math
+
+import numpy as np
+import pytest
+
+from acausal.simulate import initial as initial_mod
+from acausal.simulate.events import HybridRunner, _abs_max_1
+
+
+# -- the small square solve --------------------------------------------------------------------------------
+
+@pytest.mark.parametrize("n", [1, 2, 3, 4])
+def test_square_solve_agrees_with_lapack(n):
+    """Regular systems: the elimination's step agrees with LAPACK's solve to round-off of the condition."""
+    rng = np.random.default_rng(n)
+    for _ in range(300):
+        J = rng.normal(size=(n, n)) * 10.0 ** rng.integers(-3, 4)
+        if rng.random() < 0.3:
+            J[rng.integers(n), rng.integers(n)] = 0.0
+        r = rng.normal(size=n) * 10.0 ** rng.integers(-6, 3)
+        cond = np.linalg.cond(J)
+        got = initial_mod._square_solve(J, r)
+        if got is None:            # refused only where a pivot is tiny against the largest entry
+            assert cond > 1e6
+            continue
+        want = np.linalg.solve(J, -r)
+        assert np.allclose(got, want, rtol=0, atol=1e-13 * cond * (1 + np.abs(want).max()))
+        assert np.allclose(J @ got, -r, rtol=0, atol=1e-12 * cond * np.abs(J).max() * (1 + np.abs(got).max()))
+
+
+def test_square_solve_refuses_singular_and_non_finite():
+    """A singular, nearly singular, all-zero or non-finite system goes to the least-squares solve (None)."""
+    sq = initial_mod._square_solve
+    assert sq(np.array([[1.0, 2.0], [2.0, 4.0]]), np.array([1.0, 1.0])) is None
+    assert sq(np.array([[1.0, 0.0], [0.0, 1e-12]]), np.array([1.0, 1.0])) is None
+    assert sq(np.zeros((3, 3)), np.ones(3)) is None
+    assert sq(np.array([[1.0, np.nan], [0.0, 1.0]]), np.ones(2)) is None
+    assert sq(np.eye(2), np.array([np.inf, 1.0])) is None
+    assert sq(np.eye(2), np.array([1.0, np.nan])) is None
+
+
+def test_square_solve_keeps_exact_zeros():
+    """A triangular system with coefficients of one (absolute speeds from relative ones) is solved exactly;
+    LAPACK's least-squares solve leaves round-off where the answer is 0, which the initial-value solve then
+    took a further evaluation to put back."""
+    J = np.array([[-1.0, -1.0], [0.0, -1.0]])
+    r = np.array([100.0, -0.0])
+    got = initial_mod._square_solve(J, r)
+    assert got.tolist() == [100.0, 0.0]
+    assert np.linalg.lstsq(J, -r, rcond=None)[0][1] != 0.0       # what the old path gave (round-off)
+
+
+def test_gauss_newton_solves_a_linear_map_in_one_step():
+    """Forward differences with power-of-two steps are exact for residuals linear in the states with
+    coefficients of one: the second evaluation already meets the tolerance, and the answer is exact."""
+    calls = []
+    goal = np.array([100.0, 0.0])
+
+    def g(X):                                       # j1.w = w_rel + w_load, j2.w = w_load
+        calls.append(X.shape[1])
+        w_rel, w_load = X
+        return np.array([w_rel + w_load, w_load]) - goal[:, None]
+    x = initial_mod.gauss_newton(g, np.array([0.0, 0.0]), goal, max_iter=30, tol=1e-12, weights=np.ones(2),
+                                 step_tol=1e-14)
+    assert x.tolist() == [100.0, 0.0]
+    assert calls == [3, 3]
+
+
+def test_gauss_newton_still_converges_on_a_nonlinear_map():
+    """The rounded steps change nothing about convergence on a nonlinear residual (a circle and a line)."""
+    goal = np.array([2.0, 0.5])
+
+    def g(X):
+        a, b = X
+        return np.array([a * a + b * b, a - b]) - goal[:, None]
+    x = initial_mod.gauss_newton(g, np.array([1.0, 0.1]), goal, max_iter=30, tol=1e-12, step_tol=1e-14)
+    a, b = x
+    assert a * a + b * b == pytest.approx(2.0, rel=1e-12) and a - b == pytest.approx(0.5, rel=1e-12)
+    b_exact = (-0.5 + math.sqrt(0.25 - 2 * (0.25 - 2.0))) / 2
+    assert b == pytest.approx(b_exact, rel=1e-12)
+
+
+# -- the event loop's Python-float reductions ---------------------------------------------------------------
+
+def _specials(rng, n):
+    a = rng.normal(size=n) * 10.0 ** rng.integers(-3, 14, size=n)
+    if n and rng.random() < 0.5:
+        a[rng.integers(n)] = rng.choice([np.nan, np.inf, -np.inf, 0.0, -0.0])
+    if n > 1 and rng.random() < 0.2:
+        a[rng.integers(n)] = np.nan
+    return a
+
+
+@pytest.mark.parametrize("n", [1, 2, 5, 32, 33, 80])
+def test_abs_max_1_is_numpys(n):
+    rng = np.random.default_rng(n)
+    for _ in range(300):
+        a = _specials(rng, n)
+        want = max(1.0, float(np.max(np.abs(a))))
+        got = _abs_max_1(a)
+        assert got == want or (math.isnan(got) and math.isnan(want))
+
+
+@pytest.mark.parametrize("n", [1, 2, 5, 32, 33, 80])
+def test_bounded_is_numpys(n):
+    rng = np.random.default_rng(100 + n)
+
+    class Runner:                                   # the two attributes `_bounded` reads
+        pass
+    for _ in range(300):
+        runner = Runner()
+        runner.scale = np.abs(rng.normal(size=n)) * 10.0 ** rng.integers(-3, 3) + 1e-3
+        runner._scale_list = None
+        x = _specials(rng, n)
+        want = bool((np.abs(x) / runner.scale).max() <= 1e12)
+        assert HybridRunner._bounded(runner, x) == want
