@@ -418,11 +418,11 @@ class HybridRunner:
         cost microseconds each on arrays of a few elements): `modes.relation_value` element by element, the
         comparisons the array path makes (NaN included)."""
         g = g.tolist()
-        scale = self._gscale.tolist() if isinstance(self._gscale, np.ndarray) else list(self._gscale)
+        scale = self._gscale.tolist() if isinstance(self._gscale, np.ndarray) else self._gscale    # (read only)
         grown = [a if a > s_ else s_ for a, s_ in zip(map(abs, g), scale)]      # NaN: the old scale
         if skip is not None:
             grown[skip] = scale[skip]
-        self._gscale = np.array(grown)
+        self._gscale = grown                # (a list: its readers take either form)
         slots = self.rel_slots
         init = self._init
         strict = num.relation_strict if init else None

@@ -118,9 +118,10 @@ def gauss_newton(g, x, goal, *, max_iter: int, tol: float, weights=None, step_to
         w_move = None                           # every weight one: the products would be exact copies
     else:
         w = np.asarray(weights, dtype=float)
-        move = np.flatnonzero(w)
+        wl = w.tolist()
+        move = np.array([i for i, v in enumerate(wl) if v != 0.0], dtype=np.intp)     # np.flatnonzero(w)
         w_move = w[move]
-        if (w_move == 1.0).all():
+        if all(wl[i] == 1.0 for i in move.tolist()):
             w_move = None
     k = len(move)
     scale = 1.0 + np.abs(goal)
@@ -132,7 +133,10 @@ def gauss_newton(g, x, goal, *, max_iter: int, tol: float, weights=None, step_to
         # (a speed that is a sum of relative speeds) the differences are then exact, so is the Jacobian, and
         # one step solves (with the step 1e-7 (1 + |x|) itself the Jacobian was off by its round-off, 1e-7,
         # and the solve took a third evaluation)
-        h = np.ldexp(1.0, np.frexp(1e-7 * (1.0 + np.abs(x[move])))[1] - 1)
+        if k <= 16:                # (math's frexp and ldexp: the same values as numpy's, without its overhead)
+            h = np.array([math.ldexp(1.0, math.frexp(1e-7 * (1.0 + abs(v)))[1] - 1) for v in x[move].tolist()])
+        else:
+            h = np.ldexp(1.0, np.frexp(1e-7 * (1.0 + np.abs(x[move])))[1] - 1)
         X = np.repeat(x[:, None], k + 1, axis=1)
         X[move, cols] += h
         h = X[move, cols] - x[move]
