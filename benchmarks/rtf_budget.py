@@ -5,7 +5,7 @@ For each model (its RUN settings; default: the models the issues set a real-time
 
 * ``now``: the whole call (best wall time of the warm calls);
 * ``kernels only``: the time inside the compiled kernels (`_jit_kernels.segment`, `segment_toggling`,
-  `_jit_bdf.bdf_segment`), i.e. the factor if everything in Python (event iterations, mode decisions, initial
+  `_jit_bdf.bdf_segment`, `bdf_segment_toggling`), i.e. the factor if everything in Python (event iterations, mode decisions, initial
   values, set-up, output assembly) cost nothing;
 * ``evaluations only``: the model's evaluations of [x' | guards | relations] the run makes (`stats["nfev"]`,
   guard samples included) times the cost of one (the kernels' `evaluate` in a loop at the longest segment's
@@ -39,11 +39,25 @@ TARGETS = {"dct_driveline": 1000.0, "dct_shift": 1000.0, "msl.coupled_clutches":
            "clutch_hydraulics": 100.0, "synchroniser_actuation": 100.0, "dct_shift_15dof": 100.0}
 
 
+def _kernel_entries():
+    """The kernels' entry points the event loop calls: (module, name)."""
+    from acausal.simulate import _jit_bdf, _jit_kernels
+    return ((_jit_kernels, "segment"), (_jit_kernels, "segment_toggling"), (_jit_bdf, "bdf_segment"),
+            (_jit_bdf, "bdf_segment_toggling"))
+
+
+def _span(call):
+    """The time span a recorded kernel call covers: to its bound, or to the last of its bounds (a toggling
+    call passes time stops up to the last)."""
+    end = call["t_bound"] if "t_bound" in call else float(call["bounds"][-1])
+    return end - call["t0"]
+
+
 def _kernel_spies():
     """Wrap the kernels' entry points; returns (list of (name, seconds), undo)."""
     from acausal.simulate import _jit_bdf, _jit_kernels
     rec, undo = [], []
-    for mod, name in ((_jit_kernels, "segment"), (_jit_kernels, "segment_toggling"), (_jit_bdf, "bdf_segment")):
+    for mod, name in _kernel_entries():
         fn = getattr(mod, name)
 
         def spy(*a, _fn=fn, _name=name):
@@ -60,7 +74,7 @@ def _one_evaluation(calls):
     """Seconds per kernel evaluation at the start of the longest recorded kernel call."""
     from numba import njit
     from acausal.simulate import _jit_kernels
-    a = max(calls, key=lambda c: c["t_bound"] - c["t0"])
+    a = max(calls, key=_span)
 
     @njit
     def loop(count, t, y, W, fin, st, st_k, st_off, st_slots, buf, out):
@@ -92,7 +106,7 @@ def budget(name, repeat):
     res = ac.simulate(cm, t_end, **opts)
     # the kernels' inputs of one warm call, for the cost of one evaluation
     calls = []
-    for kmod, kname in ((_jit_kernels, "segment"), (_jit_kernels, "segment_toggling"), (_jit_bdf, "bdf_segment")):
+    for kmod, kname in _kernel_entries():
         names = list(inspect.signature(getattr(kmod, kname).py_func).parameters)
         fn = getattr(kmod, kname)
 
@@ -153,7 +167,7 @@ def main(argv=None):
     ap.add_argument("--models", nargs="+", default=list(TARGETS))
     args = ap.parse_args(argv)
     from acausal.simulate import _jit_bdf, _jit_kernels
-    for kmod, kname in ((_jit_kernels, "segment"), (_jit_kernels, "segment_toggling"), (_jit_bdf, "bdf_segment")):
+    for kmod, kname in _kernel_entries():
         _ORIGINALS[(kmod.__name__, kname)] = getattr(kmod, kname)
     print(f"acausal from {ROOT}; {time.strftime('%Y-%m-%d %H:%M:%S')}; best of {args.repeat} warm calls", flush=True)
     for name in args.models:

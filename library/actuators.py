@@ -220,6 +220,8 @@ class OnOffSolenoidValve(PartialFluid):
                 Transition("switching_off", "on", on, name="command restored"),
                 Transition("switching_off", "off", self.timer - self.t_off, name="delay t_off elapsed")]
 
+    decides_at_start_only = True        # (decide() below returns None after the start)
+
     def probes(self):
         return {"u": self.u}
 

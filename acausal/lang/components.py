@@ -206,6 +206,10 @@ class Component:
         """Values (local name -> expression) that `decide()` needs at events."""
         return {}
 
+    #: True where `decide()` returns None whenever `initial` is False (it only chooses the start mode): the
+    #: event loop then takes the declared transitions after the start without asking it
+    decides_at_start_only = False
+
     def decide(self, mode: str, values: dict, initial: bool):
         """Mode after an event (or at the start when `initial`), from the probe values; None means: use the
         declared transitions (the first whose guard is positive fires)."""

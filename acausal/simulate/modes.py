@@ -41,6 +41,18 @@ def _spec_info(spec) -> tuple:
     return info
 
 
+def _start_only(spec) -> bool:
+    """Whether the component of `spec` decides only its start mode: it does not override `decide()`, or
+    declares `decides_at_start_only` (its decide() returns None whenever `initial` is False)."""
+    flag = spec.__dict__.get("_start_only")
+    if flag is None:
+        from ..lang.components import Component
+        cls = type(spec.instance)
+        flag = spec.__dict__["_start_only"] = bool(getattr(cls, "decides_at_start_only", False)
+                                                   or cls.decide is Component.decide)
+    return flag
+
+
 def _values(spec, vals) -> ModeValues:
     """The guard and probe values `vals` as `decide()` takes them (Python floats)."""
     probe_names, ng, _ = _spec_info(spec)
@@ -60,20 +72,30 @@ def decide(spec, t, vals, d, new_d, initial, discrete_names, fired=None, first=T
     if k is None:
         k = discrete_names.index(spec.mode_var)
     m = int(round(float(d[k])))
-    values = _values(spec, vals)
-    if fired is not None:
-        values.fired = _spec_info(spec)[2].get(fired)
-    if fired is not None:
-        values.guards[fired] = max(values.guards[fired], 0.0) + 1e-300
     label = spec.labels[m]
-    new = spec.instance.decide(label, values, initial)
+    if not initial and _start_only(spec):
+        # its decide() has nothing to say after the start (`Component.decides_at_start_only`): the declared
+        # transitions decide, on the guard values alone
+        guards = vals.tolist()[:_spec_info(spec)[1]] if isinstance(vals, np.ndarray) else \
+            [float(x) for x in vals][:_spec_info(spec)[1]]
+        if fired is not None:
+            guards[fired] = max(guards[fired], 0.0) + 1e-300
+        new = None
+    else:
+        values = _values(spec, vals)
+        if fired is not None:
+            values.fired = _spec_info(spec)[2].get(fired)
+        if fired is not None:
+            values.guards[fired] = max(values.guards[fired], 0.0) + 1e-300
+        guards = values.guards
+        new = spec.instance.decide(label, values, initial)
     taken = None
     if new is None:
         new = label
         if initial and spec.start is not None:
             new = spec.start
         for a, b, g, r, n in spec.transitions:
-            if a == m and values.guards[g] > 0:
+            if a == m and guards[g] > 0:
                 new, taken = spec.labels[b], (g, r, n)
                 break
     if new == label:

@@ -9,6 +9,7 @@ from __future__ import annotations
 
 import difflib
 import logging
+import math
 import time as _time
 
 import numpy as np
@@ -78,7 +79,8 @@ def _check_finite_start(cm, ev, x, t0):
         return
     with np.errstate(all="ignore"):
         f = ev.full(t0, x)[:num.n_states]
-    if np.isfinite(f).all():
+    # (the sum of finite values is finite unless it overflows: then the element-wise test decides)
+    if math.isfinite(sum(f.tolist()) if len(f) <= 64 else f.sum()) or np.isfinite(f).all():
         return
     bad = [f"der({num.state_names[i]})" for i in range(num.n_states) if not np.isfinite(f[i])]
     if bad:

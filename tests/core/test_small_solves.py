@@ -118,3 +118,73 @@ def test_bounded_is_numpys(n):
         x = _specials(rng, n)
         want = bool((np.abs(x) / runner.scale).max() <= 1e12)
         assert HybridRunner._bounded(runner, x) == want
+
+
+# -- components that decide only their start mode ------------------------------------------------------------
+
+def _library_components():
+    import importlib
+    import pkgutil
+
+    import acausal.library as lib
+    from acausal import Component
+    seen = {}
+    for info in pkgutil.walk_packages(lib.__path__, lib.__name__ + "."):
+        mod = importlib.import_module(info.name)
+        for obj in vars(mod).values():
+            if isinstance(obj, type) and issubclass(obj, Component) and obj.__module__ == mod.__name__:
+                seen[obj.__qualname__] = obj
+    return seen
+
+
+def test_start_only_declarations_hold():
+    """A component class that declares `decides_at_start_only` returns None from decide() after the start, in
+    every mode and for probe values on both sides of every threshold (the event loop does not ask it then);
+    the OnOff valve is the library's one such class."""
+    from acausal.library.actuators import OnOffSolenoidValve
+    from acausal.library.hydraulic import Fluid
+    from acausal.simulate.modes import ModeValues
+    declared = sorted(n for n, c in _library_components().items() if c.__dict__.get("decides_at_start_only"))
+    assert declared == ["OnOffSolenoidValve"]
+    valve = OnOffSolenoidValve("v", fluid=Fluid(rho=850.0, beta=1.0e9, mu=0.017), A_max=1e-6, Cd=0.6,
+                               t_on=4e-3, t_off=6e-3, T_v=1.5e-3, u=0.0)
+    for mode in ("off", "switching_on", "on", "switching_off"):
+        for u in (-1.0, 0.0, 0.4999, 0.5, 0.5001, 1.0, 2.0):
+            v = ModeValues(u=u)
+            v.guards, v.fired = [0.0] * 6, None
+            assert valve.decide(mode, v, False) is None
+            for j in range(6):
+                v.fired = j
+                assert valve.decide(mode, v, False) is None
+    assert valve.decide("off", ModeValues(u=1.0), True) == "on"
+
+
+def test_start_only_decisions_are_the_full_decisions():
+    """For a start-only component the event loop's decision without building the probe values is the one
+    with them: every mode, random guard values (either sign, exact zeros), each guard fired or none."""
+    from acausal.simulate import modes
+    import acausal as ac
+    from acausal.models import synchroniser_actuation as sa
+    cm = ac.compile_model(sa.model())
+    names = list(cm.numeric.discrete_names)
+    rng = np.random.default_rng(7)
+    specs = [h for h in cm.runtime.hybrid if modes._start_only(h)]
+    assert specs
+    for h in specs:
+        k = names.index(h.mode_var)
+        n_vals = len(h.guards) + len(h.probes)
+        for m in range(len(h.labels)):
+            for _ in range(40):
+                vals = rng.choice([-1.0, 0.0, 1.0, 1e-300, -1e-300], size=n_vals) * rng.random(n_vals)
+                d = np.zeros(len(names))
+                d[k] = m
+                for fired in [None] + list(range(len(h.guards))):
+                    fast_d, slow_d = d.copy(), d.copy()
+                    fast = modes.decide(h, 0.1, vals, d, fast_d, False, names, fired, k=k)
+                    h.__dict__["_start_only"] = False
+                    try:
+                        slow = modes.decide(h, 0.1, vals, d, slow_d, False, names, fired, k=k)
+                    finally:
+                        h.__dict__["_start_only"] = True
+                    assert [(str(e), r) for e, r in fast] == [(str(e), r) for e, r in slow]
+                    assert np.array_equal(fast_d, slow_d)
