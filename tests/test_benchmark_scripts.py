@@ -188,3 +188,16 @@ def test_step_bounds_script_on_msl_first(capsys):
     assert len(osc) == 1
     assert osc[0][0] == pytest.approx(lam, rel=1e-9)
     assert osc[0][2] == pytest.approx(-lam.real / abs(lam), rel=1e-9)
+
+
+def test_rtf_budget_script_on_a_bdf_toggling_model(capsys):
+    """rtf_budget.py splits a run whose kernel calls toggle relations and pass time stops (the BDF toggling
+    kernel): the kernels' share is found (it once failed on such calls and found no kernel call for BDF)."""
+    _load("rtf_budget").main(["--models", "synchroniser_actuation", "--repeat", "1"])
+    out = capsys.readouterr().out
+    line = next(ln for ln in out.splitlines() if ln.startswith("synchroniser_actuation"))
+    assert "BDF" in line and "no kernel segment ran" not in line
+    kernels = float(line.split("(kernels")[1].split(",")[0])
+    wall = float(line.split("wall")[1].split("ms")[0])
+    assert 0.0 < kernels < wall
+    assert "real-time factor: now" in out
