@@ -158,8 +158,8 @@ def integrate(fun, t_span, y0, *, method, rtol, atol, max_step, events, t_eval, 
                 if sol is None:
                     sol = LazyDense(solver.dense_output)
                 ts.append(step)
-                pts = np.array(sol(step), dtype=float).reshape(len(y), -1)
-                if step[-1] == t:
+                pts = np.array(sol(step), dtype=float)          # (states, points)
+                if step[-1] == t and pts.ndim == 2:
                     pts[:, -1] = y           # a point at the step's end is its state (see segment.solve_segment)
                 ys.append(pts)
                 t_eval_i = t_eval_i_new
