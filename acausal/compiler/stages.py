@@ -73,17 +73,36 @@ class NewtonStage:
     def _minimum_norm(self, W, z):
         """A rank-deficient loop (redundant constraints, e.g. two stuck friction elements on one body): of the
         solutions z + N c (N spans the null space of the Jacobian) keep the one of least norm, so the split is
-        a function of the state alone; a residual that stays away from 0 is an inconsistent system."""
+        a function of the state alone; a residual that stays away from 0 is an inconsistent system.
+
+        The solutions z + N c are those of the loop only as far as its residual is linear. A friction law
+        with a kink (a lossy gear's loss min(q3, q4) = min(0, -tau_a) at eta_mf1 = 1) makes the solution set a
+        polyline, and the projection of a solution on one piece can land on the next piece, where it does not
+        solve: a lossy gear sliding at rest between two stuck clutches, whose block started from the modes
+        before the event, ended on the piece tau_loss = 0 at z = (0, -1.42, 2.27) and projected to
+        (0, 0.43, 0.43), residual 0.054 ("Inconsistent algebraic loop"), while the integration's own block
+        had the solution (-0.098, 0.473, 0.285) on the piece tau_loss = -tau_a; inside a segment, two lossy
+        gears held at rest by a clutch under a growing load projected across the kink at tau_a = 0 (residual
+        1.2e-6 at t = 0.0061 s) and the run stopped there. So when the projection does
+        not solve, the minimum-norm solution of the loop linearised there is taken, and again (Gauss-Newton
+        with minimum-norm steps, up to 8 times), until one solves: the minimum-norm solution on its piece,
+        whichever piece the block started on. Only a loop whose Newton solution itself leaves a residual is
+        inconsistent; when the iteration finds no point that solves, the Newton solution is kept."""
         r = np.asarray(self.residual(W), dtype=float).ravel()
         J = self._jacobian(W, r, len(z))
         _, sv, Vt = np.linalg.svd(J)
         rank = int(np.sum(sv > 1e-10 * max(sv[0], 1e-300))) if len(sv) else 0
         N = Vt[rank:]
+        z_newton, r_newton = z, r
         if len(N):
             z = z - N.T @ (N @ z)
             W[self.slots] = z
             r = np.asarray(self.residual(W), dtype=float).ravel()
         scale = 1.0 + float(np.max(np.abs(J) @ np.abs(z))) if len(z) else 1.0
+        if len(N) and not np.all(np.abs(r) <= 1e-8 * scale):
+            scale_newton = 1.0 + float(np.max(np.abs(J) @ np.abs(z_newton)))
+            if np.all(np.abs(r_newton) <= 1e-8 * scale_newton):       # the loop has a solution: find its piece's
+                z, r, scale = self._minimum_norm_steps(W, z, r, z_newton, r_newton, scale_newton)
         if not np.all(np.abs(r) <= 1e-8 * scale):
             exc = SimulationError(
                 f"Inconsistent algebraic loop for {', '.join(self.names)} at t = {W[0]:.6g} s: its equations are "
@@ -91,6 +110,28 @@ class NewtonStage:
                 hint="origins: " + "; ".join(self.origins), t=float(W[0]))
             exc.unknowns = tuple(self.names)          # the event loop tries another mode of their components
             raise exc
+
+    def _minimum_norm_steps(self, W, z, r, z_newton, r_newton, scale_newton):
+        """From the projection z (residual r) that does not solve: z <- the minimum-norm solution of the loop
+        linearised at z (pinv(J) (J z - r), the Jacobian's rank as in `_minimum_norm`), up to 8 times, until
+        the residual is within 1e-8 (1 + |J||z|). Returns (z, r, scale) of the first point that solves, else of
+        the Newton solution (z_newton, which solves), written into W."""
+        for _ in range(8):
+            J = self._jacobian(W, r, len(z))
+            U, sv, Vt = np.linalg.svd(J)
+            rank = int(np.sum(sv > 1e-10 * max(sv[0], 1e-300))) if len(sv) else 0
+            z_new = Vt[:rank].T @ ((U[:, :rank].T @ (J @ z - r)) / sv[:rank])
+            if not np.all(np.isfinite(z_new)) or np.array_equal(z_new, z):
+                break
+            z = z_new
+            W[self.slots] = z
+            r = np.asarray(self.residual(W), dtype=float).ravel()
+            J = self._jacobian(W, r, len(z))
+            scale = 1.0 + float(np.max(np.abs(J) @ np.abs(z)))
+            if np.all(np.abs(r) <= 1e-8 * scale):
+                return z, r, scale
+        W[self.slots] = z_newton
+        return z_newton, r_newton, scale_newton
 
 
 @dataclass

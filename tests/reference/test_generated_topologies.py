@@ -29,7 +29,9 @@ motion a Speed source prescribes, stuck at t = 0 (non-finite constraint torque),
 elements in one inconsistent loop (the mixed-system search now goes breadth first); a clutch of ~0 capacity
 that stuck and broke away again at one instant, on a body held at rest by stuck gears, chattering on its
 speed's round-off; a stuck clutch whose slip speed (not a state) its stick left at 5.7e-15 rad/s, creeping with
-a negative loss power; and the trapezoid rule's error on a two-point piece, which the quadrature estimate did
+a negative loss power; a rank-deficient Newton block whose minimum-norm projection crossed the kink of a lossy
+gear's loss to a point that does not solve (in a segment and at an event point's observed values); and the
+trapezoid rule's error on a two-point piece, which the quadrature estimate did
 not see (the last cases of this file).
 
 Known limit, outside the drawn ranges: a normal force amplitude below 1e-12 fn_max (1e-155 N, say) together
@@ -605,6 +607,38 @@ REGRESSIONS = {
                     {'at': 2, 'kind': 'Clutch', 'fn_max': 1.0, 'mu_pos': ((0.0, 0.5), (50.0, 0.5)),
                      'signal': {'amplitude': 0.0, 'f': 1.0, 'phase': 0.0, 'offset': 1.0}}],
         'torques': [], 'speed': {'at': 0, 'w': 2.0, 'f_crit': 5.0}, 'invalid': None},
+    # Found by the slow random run of session 14 (seed 8, shrunk): a lossy gear between j1 and j2, both held to
+    # ground by clutches, slides backward at rest at its limit after t = 0.0992 s. The run was fine, but the
+    # observed value at the event point was not: its Newton block (the three path parameters, rank-deficient)
+    # started from the modes before the event, converged on the branch tau_loss = 0 of the gear's loss
+    # min(0, -tau_a), and its minimum-norm projection crossed the kink to the other branch, where it did not
+    # solve (residual 0.054, "Inconsistent algebraic loop"). When the projection does not solve, the block
+    # now takes minimum-norm Gauss-Newton steps to the minimum-norm solution on the branch it lands on
+    # (`NewtonStage._minimum_norm`): the integration's own solution there.
+    'lossy_gear_at_rest_between_two_clutches': {
+        'inertias': [{'J': 1.0, 'w0': 0.0}, {'J': 1.0, 'w0': 1.0}, {'J': 1.0, 'w0': 0.0}, {'J': 1.0, 'w0': 0.0}],
+        'couplings': [{'kind': 'SpringDamper', 'c': 10.0, 'd': 1.0},
+                      {'kind': 'LossyGear', 'ratio': 1.0, 'loss_table': ((0.0, 1.0, 0.5, 0.0, 0.0),)},
+                      {'kind': 'SpringDamper', 'c': 10.0, 'd': 0.0}],
+        'grounds': [{'at': 1, 'kind': 'Clutch', 'fn_max': 19.0, 'mu_pos': ((0.0, 0.5625), (50.0, 0.5625)),
+                     'signal': {'amplitude': 0.0, 'f': 1.0, 'phase': 0.0, 'offset': 1.0}},
+                    {'at': 2, 'kind': 'Clutch', 'fn_max': 14.0, 'mu_pos': ((0.0, 0.5), (50.0, 0.5)),
+                     'signal': {'amplitude': 0.0, 'f': 1.0, 'phase': 0.0, 'offset': 1.0}}],
+        'torques': [], 'speed': None, 'invalid': None},
+    # Found by the slow random run of session 14 (seed 5, shrunk): a spring, then two lossy gears of ratio 1, a
+    # clutch holding j1, torque sin(2 pi t) on j0. Everything stays at rest (the clutch and the stuck gear cpl2
+    # hold the load; cpl1 slides at rest at its limit from t = 0), but inside the first segment the Newton
+    # block's minimum-norm projection crossed the kink of cpl1's loss min(0, -tau_a) at tau_a = 0 ("Inconsistent
+    # algebraic loop ... at t = 0.0061 s", residual 1.2e-6) and the run stopped: the loop had a solution all
+    # along. Fixed with the case above.
+    'two_lossy_gears_held_by_one_clutch': {
+        'inertias': [{'J': 1.0, 'w0': 0.0}, {'J': 1.0, 'w0': 0.0}, {'J': 1.0, 'w0': 0.0}, {'J': 1.0, 'w0': 0.0}],
+        'couplings': [{'kind': 'SpringDamper', 'c': 10.0, 'd': 0.0},
+                      {'kind': 'LossyGear', 'ratio': 1.0, 'loss_table': ((0.0, 1.0, 0.5, 0.0, 0.0),)},
+                      {'kind': 'LossyGear', 'ratio': 1.0, 'loss_table': ((0.0, 1.0, 1.0, 0.0, 1.0),)}],
+        'grounds': [{'at': 1, 'kind': 'Clutch', 'fn_max': 1.0, 'mu_pos': ((0.0, 0.5), (50.0, 0.5)),
+                     'signal': {'amplitude': 0.0, 'f': 1.0, 'phase': 0.0, 'offset': 1.0}}],
+        'torques': [{'at': 0, 'A': 0.0, 'B': 1.0, 'f': 1.0}], 'speed': None, 'invalid': None},
     # the 'LossyGear energy balance' case: a backlash contact began and ended inside one RK45 step, so the spring
     # energy appeared without work
     'missed_backlash_contact': {'inertias': [{'J': 0.010000000000000002, 'w0': -1.1},
