@@ -259,6 +259,18 @@ def _abs_max_1(a) -> float:
     return m
 
 
+def _computed_entries(h, params) -> tuple:
+    """Positions, among the guards and probes of the component of `h` (a HybridSpec), of the values computed
+    from the model's variables: every guard, and the probes that are not given by parameters alone
+    (`params`: the model's parameter names). A probe such as a clutch's fn_scale = fn_max or a one-way
+    clutch's w_small says how large a value may get, not how large the values are that a guard is computed
+    from, so it is no measure of a guard's round-off (`HybridRunner._band`)."""
+    n_g = len(h.guards)
+    return tuple(range(n_g)) + tuple(
+        n_g + i for i, (_, e) in enumerate(h.probes)
+        if any(s_.name not in params for s_ in e.free_symbols))
+
+
 def _same(a, b) -> bool:
     """np.array_equal for two float arrays: same shape and every element equal (NaN differs from itself).
     A few values are compared as Python floats (numpy's reduction costs microseconds on arrays of a few
@@ -368,13 +380,15 @@ class HybridRunner:
         if layout is None:
             ngs = [len(h.guard_expressions()) for h in self.hybrid]     # guards and probes per component
             offsets = [sum(ngs[:i]) for i in range(len(ngs))]
+            params = set(num.param_names)
+            computed = tuple(_computed_entries(h, params) for h in self.hybrid)
             rel_slots = list(range(len(num.discrete_names) - self.n_rel, len(num.discrete_names)))
             nom = np.asarray(cm.runtime.state_nominal, dtype=float)
             layout = cm._memo["runner_layout"] = (
                 tuple(ngs), tuple(offsets), sum(ngs), tuple(rel_slots),
                 [list(num.discrete_names).index(h.mode_var) for h in self.hybrid],
-                all(isinstance(s_, LinearStage) for s_ in num.stages), np.where(nom > 0, nom, 1.0))
-        ngs, offsets, self.n_guards, rel_slots, mode_k, direct, scale = layout
+                all(isinstance(s_, LinearStage) for s_ in num.stages), np.where(nom > 0, nom, 1.0), computed)
+        ngs, offsets, self.n_guards, rel_slots, mode_k, direct, scale, self._computed = layout
         self._ng, self.guard_offsets = list(ngs), list(offsets)
         self.rel_offset = self.n + num.n_guards                     # in the full output vector
         self.rel_slots = list(rel_slots)
@@ -432,7 +446,7 @@ class HybridRunner:
                                                                    scale=si)
         return new
 
-    def _decide(self, t, x, d, initial: bool, fired=None):
+    def _decide(self, t, x, d, initial: bool, fired=None, history=None):
         """Event iteration at one instant, then the mixed-system candidate of the elements at rest.
 
         The iteration re-decides every component's mode until none changes (`_iterate`). After it, every
@@ -440,11 +454,12 @@ class HybridRunner:
         sliding at zero speed at its torque limit, held by another element) offers its rest mode
         (`rest_mode`, stuck): all of them at once. If the iteration started there settles on other modes and
         the elements that took their rest mode hold in it (`_holds`), that combination is taken; otherwise
-        the first result (docs/modes_and_events.md, "Coupled friction elements").
+        the first result (docs/modes_and_events.md, "Coupled friction elements"). `history`: {component index:
+        guard numbers} of the guards that have fired at this time (`_event_instant`), in both iterations.
 
         Returns (discrete values, state after re-initialisations, events)."""
         d0 = d
-        d, x, changes = self._iterate(t, x, d, initial, fired)
+        d, x, changes = self._iterate(t, x, d, initial, fired, history)
         if initial or not self.hybrid:
             return d, x, changes
         names = list(self.ev.num.discrete_names)
@@ -463,7 +478,7 @@ class HybridRunner:
         if not offered:
             return d, x, changes
         try:
-            d2, x2, ch2 = self._iterate(t, x, cand, False, None)
+            d2, x2, ch2 = self._iterate(t, x, cand, False, None, history)
         except (ChatteringError, SimulationError):
             self.ev.set_discrete(d)
             return d, x, changes
@@ -499,8 +514,11 @@ class HybridRunner:
                     return False
         return True
 
-    def _iterate(self, t, x, d, initial: bool, fired=None):
+    def _iterate(self, t, x, d, initial: bool, fired=None, history=None):
         """Event iteration at one instant: re-decide every component's mode until none changes.
+
+        `fired`: the guard that ended the segment; `history`: {component index: guard numbers} of the guards
+        that have fired at this time, this one included (`ModeValues.fired_at_t`).
 
         Returns (discrete values, state after re-initialisations, events)."""
         changes = []
@@ -542,7 +560,8 @@ class HybridRunner:
                 question = (d[k], vals.tobytes(), f, init, it == 0 if f is not None else None)
                 if kept.get(hi) == question:
                     continue
-                decided = decide(h, t, vals, d, new_d, init, names, f, first=it == 0, k=k)
+                decided = decide(h, t, vals, d, new_d, init, names, f, first=it == 0, k=k,
+                                 history=history.get(hi, ()) if history else ())
                 if not decided:
                     kept[hi] = question
                     continue
@@ -798,6 +817,7 @@ class HybridRunner:
         d = np.array(ev.W[ev.ds], dtype=float)
         self._events, self._recent, self._stalls, self._last_stall_t = [], [], 0, None
         self._moved = set()                           # components whose mode changed at the last event instant
+        self._history, self._history_t = {}, None     # guards that fired at the last event time (`_event_instant`)
         # times, states (points x states), discrete values (runs: rows of values and how many points hold
         # each), segment midpoints, one piece per record
         # (the discrete values: their rows and how many points hold each; the segment midpoints: the same)
@@ -1069,15 +1089,34 @@ class HybridRunner:
                 return False
         return True
 
+    def _band(self, hi, values) -> float:
+        """The round-off band of the mode guards of component `hi`: 1e-12 of max(1, the largest magnitude of
+        its guards and computed probes), `values` being all its guard and probe values (`_computed_entries`:
+        a parameter probe is left out; with a clutch's fn_scale = fn_max = 32 N the band was 3.2e-11 N, as
+        large as a normal force of amplitude 1e-12 fn_max, whose zero crossing after the engagement was then
+        taken for round-off and the clutch slid on with fn < 0, producing energy)."""
+        vals = values.tolist()
+        m = 1.0
+        for i in self._computed[hi]:
+            v = abs(vals[i])
+            if v > m:
+                m = v
+            elif v != v:
+                return 1e-12
+        return 1e-12 * m
+
     def _spurious_crossing(self, sol, gfuns, d, t, x):
         """{guard index: band} when the guard that ended the segment crossed 0 without leaving the round-off
         band of its component, else None. Only a mode guard of a component that changed mode at the instant
         the segment starts from is looked at, and only when it starts within 1e-12 of its component's guard
-        and probe values (`scale` = max(1, their largest magnitude)) of 0: a gear between springs that barely
-        turn has a speed that is the difference of much larger states, so its value is their round-off and
-        its sign is noise; a crossing of that noise is no event. The guard's values at the segment's points
-        (the steps or output points up to the crossing) decide: all within the band, the crossing is
-        spurious."""
+        and computed probe values (`_band`: max(1, their largest magnitude)) of 0: a gear between springs
+        that barely turn has a speed that is the difference of much larger states, so its value is their
+        round-off and its sign is noise; a crossing of that noise is no event. The guard's values at the
+        segment's points (the steps or output points up to the crossing) decide: all within the band, the
+        crossing is spurious, unless the states do not move the guard at the crossing (`_moved_by_states`):
+        a guard that is a function of time alone (a clutch's normal force from a signal) holds no round-off
+        of the states, so its crossing is an event however small the guard is (a normal force of amplitude
+        1e-12 N next to a slip speed of 20 rad/s: the band, 2e-11, is set by the speed)."""
         moved = getattr(self, "_moved", ())
         k = _fired_index(sol) if moved else None
         if not moved or k is None or k >= gfuns.n_terminal or gfuns.h[k] not in moved:
@@ -1088,7 +1127,7 @@ class HybridRunner:
         slot = self.n + off + j
         self.ev.set_discrete(d)
         start = gfuns._full(t, x)           # the guard set-up's evaluation at the segment's start
-        band = 1e-12 * _abs_max_1(start[self.n + off:self.n + off + ng])
+        band = self._band(hi, start[self.n + off:self.n + off + ng])
         if abs(start[slot]) > band:
             return None
         t_hit = float(sol.t_events[k][0])
@@ -1101,9 +1140,28 @@ class HybridRunner:
                 break
             if abs(self.ev.full(float(ts[i]), ys[:, i])[slot]) > band:
                 return None
-        if abs(self.ev.full(t_hit, np.asarray(sol.y_events[k][0]))[slot]) > band:
+        y_hit = np.asarray(sol.y_events[k][0])
+        at_hit = self.ev.full(t_hit, y_hit)[slot]
+        if abs(at_hit) > band or not self._moved_by_states(t_hit, y_hit, slot, at_hit):
             return None
         return {k: band}
+
+    def _moved_by_states(self, t, x, slot, value) -> bool:
+        """Whether entry `slot` of [x' | guards] (`value` at (t, x)) changes when the states move: evaluated
+        again with every state moved by 1e-6 of its magnitude plus its nominal value, by factors of either
+        sign between 0.5 and 1.5 that differ from state to state (so a difference of states does not stay
+        exactly the same). True where that evaluation fails or is not a number."""
+        n = self.n
+        if not n:
+            return False
+        i = np.arange(n)
+        factors = (0.5 + (i * 0.6180339887498949) % 1.0) * np.where(i % 2 == 0, 1.0, -1.0)
+        moved = x + 1e-6 * (np.abs(x) + self.scale) * factors
+        try:
+            other = float(self.ev.full(t, moved)[slot])
+        except SimulationError:
+            return True
+        return not other == value
 
     def _record(self, ts, xs, d, tmid):
         T_out, X_out, D_out, M_out = self._out
@@ -1125,7 +1183,19 @@ class HybridRunner:
             tmid = 0.5 * (t + nxt)
             self.ev.set_time_mid(tmid)
         x_before = x.copy()
-        d_new, x, ch = self._decide(t, x, d, False, fired)
+        # Guards that cross at one instant are reported one per event instant (the first in the guards'
+        # order), each at that same time: two clutches whose normal forces rise from exactly 0 at t = 0. Every
+        # component is told which of its guards have fired at this time (`ModeValues.fired_at_t`), so that a
+        # decision at a later instant at this time can tell a normal force that rose from 0 here from one
+        # that is 0 (the clutch engaged first otherwise went free again at fn = 0 when the second one's guard
+        # fired, and the two chattered free <-> stuck: 51 events at t = 0).
+        if self._history_t != t:
+            self._history, self._history_t = {}, t
+        if fired is not None and fired[0] != "rel":
+            seen = self._history.setdefault(fired[0], ())
+            if fired[1] not in seen:
+                self._history[fired[0]] = seen + (fired[1],)
+        d_new, x, ch = self._decide(t, x, d, False, fired, self._history)
         self._events.extend(ch)
         # for the next segment: the components whose mode changed at this instant, also those that changed and
         # came back (stuck and broke away again in one iteration: re-initialised onto their switching surface,
@@ -1339,7 +1409,7 @@ class HybridRunner:
                 later = ev.full(t0 + h, x0 + h * start[:self.n])[slots[rest]]
                 for i in rest[later == 0.0]:
                     a, b = plan["groups"][i]
-                    v0s[i] = 1e-12 * _abs_max_1(start[a:b])
+                    v0s[i] = self._band(plan["h"][i], start[a:b])
             # a guard that crossed 0 in an earlier run of this segment without leaving the round-off band of
             # its component (`_spurious_crossing`) is measured from the band's edge, and a second guard on the
             # same value re-arms it (ends the segment, no decision) when it leaves the band on the other side

@@ -14,8 +14,10 @@ from .results import Event
 
 
 class ModeValues(dict):
-    """Local name -> float, for `Component.decide()`; also exposes the guards by position (`.guards`) and the
-    name of the transition whose guard fired (`.fired`)."""
+    """Local name -> float, for `Component.decide()`; also exposes the guards by position (`.guards`), the
+    name of the transition whose guard fired (`.fired`) and the names of the transitions whose guards have
+    fired at this time, at this event instant or an earlier one (`.fired_at_t`, a frozenset): guards that
+    cross at one instant are reported one per event instant, all at that time."""
 
 
 def active_guards(spec, d, discrete_names) -> list:
@@ -48,14 +50,16 @@ def _values(spec, vals) -> ModeValues:
     values = ModeValues(zip(probe_names, vals[ng:]))
     values.guards = vals[:ng]
     values.fired = None
+    values.fired_at_t = frozenset()
     return values
 
 
-def decide(spec, t, vals, d, new_d, initial, discrete_names, fired=None, first=True, k=None) -> list:
+def decide(spec, t, vals, d, new_d, initial, discrete_names, fired=None, first=True, k=None, history=()) -> list:
     """Decide the mode of `spec`'s component at an event instant (writes it into `new_d`).
 
     `vals` are the component's guard and probe values, `fired` the index of the guard that crossed (if any),
-    `k` the position of its mode variable in `discrete_names` (looked up when not given).
+    `k` the position of its mode variable in `discrete_names` (looked up when not given), `history` the
+    indices of its guards that have fired at this time (`ModeValues.fired_at_t`).
     Returns [(Event, reinit dict)]: empty when the mode stays."""
     if k is None:
         k = discrete_names.index(spec.mode_var)
@@ -63,6 +67,9 @@ def decide(spec, t, vals, d, new_d, initial, discrete_names, fired=None, first=T
     values = _values(spec, vals)
     if fired is not None:
         values.fired = _spec_info(spec)[2].get(fired)
+    if history:
+        names = _spec_info(spec)[2]
+        values.fired_at_t = frozenset(names[g] for g in history if g in names)
     if fired is not None:
         values.guards[fired] = max(values.guards[fired], 0.0) + 1e-300
     label = spec.labels[m]

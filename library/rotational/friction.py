@@ -72,7 +72,16 @@ class PartialFriction(Component):
         engage = "stuck" if abs(w) <= _W_ROUNDING else "forward" if w > 0 else "backward"
         if v.fired == "normal force rises":          # engages now, even if fn is still 0 at the crossing
             return engage
-        if v["fn"] <= 0 or v.fired == "normal force falls to 0":
+        # An engaged element whose normal force rose from 0 at this time (its guard fired at this or an earlier
+        # event instant at this time) and is 0 up to round-off stays engaged, with its capacity of ~0: the
+        # normal force rises, it has not fallen. Two clutches whose normal forces rise from exactly 0 at t = 0
+        # are engaged one per event instant; the one engaged first went free again (fn = 0) when the other
+        # engaged, or when it broke away at its zero capacity, and they chattered (51 events at t = 0). A
+        # normal force that falls to 0 (its guard fires) or is 0 at a time event (stepped or ramped to 0)
+        # frees it, as the MSL's free = fn <= 0.
+        rose = (mode != "free" and not initial and "normal force rises" in getattr(v, "fired_at_t", ())
+                and v["fn"] >= -1e-9 * abs(v["fn_scale"]))
+        if (v["fn"] <= 0 and not rose) or v.fired == "normal force falls to 0":
             return "free"
         if mode == "free" and not initial and v["fn"] <= 1e-9 * abs(v["fn_scale"]):
             return "free"          # round-off at the instant the normal force reached 0 does not re-engage

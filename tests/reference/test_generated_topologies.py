@@ -29,8 +29,10 @@ motion a Speed source prescribes, stuck at t = 0 (non-finite constraint torque),
 elements in one inconsistent loop (the mixed-system search now goes breadth first); a clutch of ~0 capacity
 that stuck and broke away again at one instant, on a body held at rest by stuck gears, chattering on its
 speed's round-off; a stuck clutch whose slip speed (not a state) its stick left at 5.7e-15 rad/s, creeping with
-a negative loss power; and the trapezoid rule's error on a two-point piece, which the quadrature estimate did
-not see (the last cases of this file).
+a negative loss power; the trapezoid rule's error on a two-point piece, which the quadrature estimate did
+not see (the last cases of this file); two clutches whose normal forces rise from exactly 0 at t = 0,
+engaged one per event instant and chattering free <-> stuck, and a normal force of amplitude 1e-12 fn_max
+whose fall to 0 just after the engagement was taken for round-off (REGRESSIONS, session 14).
 
 Known limit, outside the drawn ranges: a normal force amplitude below 1e-12 fn_max (1e-155 N, say) together
 with a torque of about 1e-61 N*m at t = 0 chatters at t = 0: the sticking decision changes within 1e-63 s,
@@ -536,14 +538,17 @@ def test_lossy_gear_unit_efficiency_unequal_bearing_friction(J1, bf2, ratio):
     assert near["j0.a"] == pytest.approx(res["j0.a"], rel=1e-6)
 
 
-@pytest.mark.parametrize("amplitude", [0.5, 0.001953125, 1e-6, 1e-9])
+@pytest.mark.parametrize("amplitude", [0.5, 0.001953125, 1e-6, 1e-9, 1e-12])
 def test_small_normal_force_zero_crossing_is_found(amplitude):
     """Inertia J = 1 at w0 = 2 rad/s, Clutch (fn_max = 1 N) to ground, f_normalized = amplitude sin(2 pi 11 t).
     Hand-derived from the friction state machine (free = fn <= 0): it slides backward (w_rel = -2 rad/s) while
     fn > 0, goes free when fn falls to 0 at t = 1/22 s and engages again when fn rises at 2/22 s, whatever
     the amplitude. Was a strict xfail at 1.95e-3: the states barely move under a 2 mN normal force, so the
     solver's steps grew beyond the half period and the guard -fn had the same sign at both ends of a step;
-    the clutch slid on with fn < 0 and produced energy (guards are now also sampled inside each step)."""
+    the clutch slid on with fn < 0 and produced energy (guards are now also sampled inside each step). At
+    1e-12 (the generator's smallest amplitude) the falling crossing was taken for round-off: the clutch had
+    just engaged and -fn never left the round-off band of its component, 1e-12 of the slip speed of 2 rad/s
+    (events.HybridRunner._spurious_crossing); a guard that the states do not move is now never round-off."""
     m = ac.Model("small_fn")
     j = m.add(Inertia("j", J=1.0))
     c = m.add(Clutch("c", fn_max=1.0))
@@ -681,6 +686,45 @@ REGRESSIONS = {
          'torques': [],
          'speed': None,
          'invalid': None},
+    # Found by the slow random run of session 14 (test_generated_topologies_large, seed 1, shrunk), and rejected
+    # by session 13's code (9504168): j0 and j1 at rest, each held to ground by a clutch whose normal force
+    # sin(2 pi t) rises from exactly 0 at t = 0. The two rising guards cross at the same instant and are
+    # reported one per event instant: gnd0 engaged (stuck) at the first, and at the second, where gnd1's guard
+    # fired, gnd0 decided on its values alone (fn = 0: free), so gnd0 and gnd1 took turns, free <-> stuck, 51
+    # events at t = 0: ChatteringError. A component is now told which of its guards have fired at this time
+    # (ModeValues.fired_at_t), and an engaged friction element whose normal force rose from 0 at this time
+    # stays engaged at fn = 0 (PartialFriction.decide): both stick at t = 0, gnd1 breaks away at 1.5e-13 s.
+    'two_ground_clutches_engaging_from_zero_force': {
+        'inertias': [{'J': 1.0, 'w0': 0.0}, {'J': 1.0, 'w0': 0.0}, {'J': 1.0, 'w0': 1.0}],
+        'couplings': [{'kind': 'SpringDamper', 'c': 10.0, 'd': 0.0}, {'kind': 'SpringDamper', 'c': 10.0, 'd': 0.0}],
+        'grounds': [{'at': 0, 'kind': 'Clutch', 'fn_max': 1.0, 'mu_pos': ((0.0, 0.5), (50.0, 0.5)),
+                     'signal': {'amplitude': 1.0, 'f': 1.0, 'phase': 0.0, 'offset': 0.0}},
+                    {'at': 1, 'kind': 'Clutch', 'fn_max': 1.0, 'mu_pos': ((0.0, 0.5), (50.0, 0.5)),
+                     'signal': {'amplitude': 1.0, 'f': 1.0, 'phase': 0.0, 'offset': 0.0}}],
+        'torques': [], 'speed': None, 'invalid': None},
+    # the same two clutches on one body (j1): at the zero capacity of t = 0 the pair breaks away at once, which
+    # sent each clutch free at its breakaway (fn = 0) and chattered the same way
+    'two_clutches_on_one_body_engaging_from_zero_force': {
+        'inertias': [{'J': 1.0, 'w0': 0.0}, {'J': 1.0, 'w0': 0.0}, {'J': 1.0, 'w0': 1.0}],
+        'couplings': [{'kind': 'SpringDamper', 'c': 10.0, 'd': 0.0}, {'kind': 'SpringDamper', 'c': 10.0, 'd': 0.0}],
+        'grounds': [{'at': 1, 'kind': 'Clutch', 'fn_max': 1.0, 'mu_pos': ((0.0, 0.5), (50.0, 0.5)),
+                     'signal': {'amplitude': 1.0, 'f': 1.0, 'phase': 0.0, 'offset': 0.0}},
+                    {'at': 1, 'kind': 'Clutch', 'fn_max': 1.0, 'mu_pos': ((0.0, 0.5), (50.0, 0.5)),
+                     'signal': {'amplitude': 1.0, 'f': 1.0, 'phase': 0.0, 'offset': 0.0}}],
+        'torques': [], 'speed': None, 'invalid': None},
+    # Found by the slow random run of session 14 (seed 6, shrunk), and failed by session 13's code (9504168):
+    # j0 at 1/32 rad/s on a ground clutch (fn_max = 32 N) with f_normalized = 1e-12 sin(16 pi t). The clutch
+    # engages as fn rises from 0 at t = 0; the crossing where fn falls to 0 again (0.0625 s) was taken for
+    # round-off (events.HybridRunner._spurious_crossing: the clutch had just changed mode and -fn never left
+    # the band 1e-12 * fn_scale = 3.2e-11 N, the size of fn itself), so it slid on backward with fn < 0 for
+    # 750 rows: loss power -5.0e-13 W against the allowance -4.9e-13 W. The band now leaves out parameter
+    # probes (fn_scale), and a guard that the states do not move (fn from a signal) is never round-off.
+    'tiny_normal_force_falls_after_engaging': {
+        'inertias': [{'J': 1.0, 'w0': 0.03125}],
+        'couplings': [],
+        'grounds': [{'at': 0, 'kind': 'Clutch', 'fn_max': 32.0, 'mu_pos': ((0.0, 0.5), (50.0, 0.5)),
+                     'signal': {'amplitude': 1e-12, 'f': 8.0, 'phase': 0.0, 'offset': 0.0}}],
+        'torques': [], 'speed': None, 'invalid': None},
     # a LossyGear and a Clutch stuck on one body with no split of the holding torque inside both capacities: the
     # iteration flipped one element at a time
     'gear_and_clutch_without_a_stuck_split': {'inertias': [{'J': 0.17296496750280718, 'w0': -8.734659058926501e-279},
@@ -798,6 +842,58 @@ def test_generated_regression(name, hang_guard):
     with hang_guard(CASE_TIMEOUT):
         outcome, detail = run_case(REGRESSIONS[name])
     assert outcome == "simulated", detail
+
+
+def test_clutches_engaging_from_zero_force_modes(hang_guard):
+    """'two_ground_clutches_engaging_from_zero_force': both clutches stick at t = 0 (the bodies are at rest);
+    gnd0 holds j0 (no load reaches it until the springs wind up), gnd1 breaks away at once (the spring to j2
+    pulls j1 with 10 t N*m against a capacity of 0.5 sin(2 pi t) ~ pi t N*m) and slides backward (w_rel = -j1.w)
+    from then on; neither is free while its normal force is above 0 (0 < t < 0.1 s)."""
+    case = REGRESSIONS["two_ground_clutches_engaging_from_zero_force"]
+    with hang_guard(CASE_TIMEOUT):
+        model, _ = build(case)
+        res = ac.simulate(ac.compile_model(model), T_END, x0=initial_speeds(case), n_points=N_OUT, **RUN)
+    ev = [(e.component, e.from_mode, e.to_mode) for e in res.events]
+    assert ev[:2] == [("gnd0", "free", "stuck"), ("gnd1", "free", "stuck")]
+    assert all(e.t == 0.0 for e in res.events[:2])
+    assert ("gnd1", "stuck", "backward") in ev and res.events[2].t < 1e-9
+    after = res.t > 1e-9
+    assert "free" not in set(res.modes["gnd0"][after]) | set(res.modes["gnd1"][after])
+    assert np.all(res.modes["gnd1"][res.t > 1e-6] == "backward")
+
+
+def _released_clutch(f_normalized):
+    """j (J = 1, w0 = 2 rad/s) on a ground Clutch (fn_max = 1 N, mu = 0.5) whose f_normalized is the block
+    given (added and connected)."""
+    m = ac.Model("released")
+    j = m.add(Inertia("j", J=1.0))
+    c = m.add(Clutch("c", fn_max=1.0))
+    f = m.add(Fixed("f"))
+    m.connect(j.flange_b, c.flange_a)
+    m.connect(c.flange_b, f.flange)
+    m.add(f_normalized)
+    m.connect(f_normalized.y, c.f_normalized)
+    return ac.simulate(ac.compile_model(m), 0.1, x0={"j.w": 2.0}, rtol=1e-7, atol=1e-9, n_points=201)
+
+
+@pytest.mark.parametrize("how", ["ramp to 0", "falls through 0"])
+def test_released_clutch_goes_free_and_stays_free(how):
+    """A normal force that falls to 0 frees the clutch, also with the rule that keeps an engaged clutch whose
+    normal force rose from 0 at the instant (PartialFriction.decide), and a normal force that stays 0 does not
+    engage it again. Ramp: f_normalized = 1 - t / 0.05 until 0.05 s, then exactly 0 (the time event at the
+    ramp's end frees it). Sine: f_normalized = sin(2 pi 10 t), rising from exactly 0 at t = 0 (engages then),
+    falls through 0 at 0.05 s (free) and rises at 0.1 s, the end."""
+    from acausal.library.blocks import Ramp
+    if how == "ramp to 0":
+        res = _released_clutch(Ramp("fn", height=-1.0, duration=0.05, offset=1.0))
+    else:
+        res = _released_clutch(Sine("fn", amplitude=1.0, f=10.0))
+    free = [e.t for e in res.events if e.to_mode == "free"]
+    assert free == pytest.approx([0.05], abs=1e-12)
+    assert not [e for e in res.events if e.from_mode == "free" and e.t > 0.0]       # never engages again
+    assert np.all(res.modes["c"][res.t > 0.05 + 1e-9] == "free")
+    assert "free" not in set(res.modes["c"][(res.t > 0.0) & (res.t < 0.05)])
+    assert np.min(res["c.loss_power"]) >= -1e-15
 
 
 # Found by the slow derandomised run (session 5), and rejected by the code of session 4 too: two clutches
