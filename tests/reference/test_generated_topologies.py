@@ -878,6 +878,45 @@ def test_generated_regression(name, hang_guard):
     assert outcome == "simulated", detail
 
 
+# Found by the slow random runs of session 14 and not fixed yet: each is rejected with an inconsistent loop,
+# though the model is sound. Strict: a fix makes the test pass and it then fails, to be moved to REGRESSIONS.
+KNOWN_OPEN = {
+    # seed 4: a clutch on a body driven by a filtered Speed source at 1.95e-13 rad/s engages when its normal
+    # force rises (t = 0.0408 s). The slip speed, about 1e-11 rad/s, counts as 0 (the friction law's rounding
+    # 1e-10), so the clutch sticks against the prescribed motion; the contradiction (8.4e-10 rad/s^2, all of that
+    # equation) is below the Newton block's acceptance 1e-8 (1 + |J||z|), absolute here, and grows during the
+    # stuck segment until it is raised inside a step (1.1e-8 at t = 0.1 s), where no mode search runs. The
+    # right mode is sliding backward (the prescribed speed's sign), which the friction law does not choose at
+    # |w| below its rounding.
+    'clutch_against_a_round_off_speed_source': {
+        'inertias': [{'J': 1.0, 'w0': 0.0}], 'couplings': [],
+        'grounds': [{'at': 0, 'kind': 'Clutch', 'fn_max': 1.0, 'mu_pos': ((0.0, 0.5), (50.0, 0.5)),
+                     'signal': {'amplitude': 1.0, 'f': 5.0, 'phase': 5.0, 'offset': 0.0}}],
+        'torques': [], 'speed': {'at': 0, 'w': 1.9522098617200597e-13, 'f_crit': 13.0}, 'invalid': None},
+    # seed 5: a brake at j1 and two lossy gears (ratio 1, efficiencies 1 and 0.5) to j3, which a filtered Speed
+    # source accelerates from rest (-31.4 rad/s^2 at t = 0). The start modes (all stuck) contradict the source
+    # (residual 31.4); every candidate with a stuck gear gives non-finite guards of the gears, and the
+    # mixed-system search ends on stuck gears with the brake stuck ("Inconsistent algebraic loop for gnd0.s_a
+    # at t = 0"). Sliding gears or a sliding brake would carry the prescribed motion.
+    'brake_behind_two_lossy_gears_on_a_speed_source': {
+        'inertias': [{'J': 1.0, 'w0': 0.0}] * 4,
+        'couplings': [{'kind': 'SpringDamper', 'c': 10.0, 'd': 0.0},
+                      {'kind': 'LossyGear', 'ratio': 1.0, 'loss_table': ((0.0, 1.0, 0.5, 0.0, 0.0),)},
+                      {'kind': 'LossyGear', 'ratio': 1.0, 'loss_table': ((0.0, 1.0, 0.5, 0.0, 0.0),)}],
+        'grounds': [{'at': 1, 'kind': 'Brake', 'fn_max': 1.0, 'mu_pos': ((0.0, 0.5), (50.0, 0.5)),
+                     'signal': {'amplitude': 0.0, 'f': 1.0, 'phase': 0.0, 'offset': 1.0}}],
+        'torques': [], 'speed': {'at': 3, 'w': -1.0, 'f_crit': 5.0}, 'invalid': None},
+}
+
+
+@pytest.mark.xfail(strict=True, reason="known open: rejected as an inconsistent loop (KNOWN_OPEN)")
+@pytest.mark.parametrize("name", sorted(KNOWN_OPEN))
+def test_known_open_case(name, hang_guard):
+    with hang_guard(CASE_TIMEOUT):
+        outcome, detail = run_case(KNOWN_OPEN[name])
+    assert outcome == "simulated", detail
+
+
 def test_clutches_engaging_from_zero_force_modes(hang_guard):
     """'two_ground_clutches_engaging_from_zero_force': both clutches stick at t = 0 (the bodies are at rest);
     gnd0 holds j0 (no load reaches it until the springs wind up), gnd1 breaks away at once (the spring to j2
