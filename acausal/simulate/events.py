@@ -911,8 +911,11 @@ class HybridRunner:
             if te is not None:
                 keep = ts < t_hit
                 ts, xs = ts[keep], xs[keep]
-            ts = np.concatenate((ts, (t_hit,)))
-            xs = np.concatenate((xs, sol.y_events[k_ev][0][None, :]))
+            n_pts = len(ts)                # (the crossing point appended: the same values as a concatenation)
+            ts_, xs_ = np.empty(n_pts + 1), np.empty((n_pts + 1, len(x)))
+            ts_[:n_pts], ts_[n_pts] = ts, t_hit
+            xs_[:n_pts], xs_[n_pts] = xs, sol.y_events[k_ev][0]
+            ts, xs = ts_, xs_
         self._record(ts, xs, d, tmid)
         t, x = float(ts[-1]), xs[-1].copy()
         if self.progress:
@@ -1134,7 +1137,7 @@ class HybridRunner:
         ts, ys = np.asarray(sol.t), np.asarray(sol.y)
         n_pts = ys.shape[1] if ys.ndim == 2 else 0
         # the segment's first point is its start (t, x) when every step is output: its value was read above
-        first = 1 if n_pts and ts[0] == t and np.array_equal(ys[:, 0], x) else 0
+        first = 1 if n_pts and ts[0] == t and _same(ys[:, 0], x) else 0
         for i in range(first, n_pts):
             if ts[i] > t_hit:
                 break
@@ -1402,14 +1405,14 @@ class HybridRunner:
             # stuck group), is measured from a round-off above 0: the dense output's round-off (1e-20) is not
             # a crossing, a real motion is
             moved = getattr(self, "_moved", ())
-            rest = np.array([i for i, v in enumerate(svm) if v == 0.0 and plan["h"][i] in moved] if moved else (),
-                            dtype=np.intp)
-            if rest.size:
+            rest = [i for i, v in enumerate(svm) if v == 0.0 and plan["h"][i] in moved] if moved else ()
+            if rest:
                 h = 1e-7 * max(1.0, abs(t0))
-                later = ev.full(t0 + h, x0 + h * start[:self.n])[slots[rest]]
-                for i in rest[later == 0.0]:
-                    a, b = plan["groups"][i]
-                    v0s[i] = self._band(plan["h"][i], start[a:b])
+                later = ev.full(t0 + h, x0 + h * start[:self.n])
+                for i in rest:
+                    if later[slots[i]] == 0.0:
+                        a, b = plan["groups"][i]
+                        v0s[i] = self._band(plan["h"][i], start[a:b])
             # a guard that crossed 0 in an earlier run of this segment without leaving the round-off band of
             # its component (`_spurious_crossing`) is measured from the band's edge, and a second guard on the
             # same value re-arms it (ends the segment, no decision) when it leaves the band on the other side
