@@ -118,7 +118,12 @@ class NewtonStage:
         the Newton solution (z_newton, which solves), written into W."""
         for _ in range(8):
             J = self._jacobian(W, r, len(z))
-            U, sv, Vt = np.linalg.svd(J)
+            if not (np.all(np.isfinite(r)) and np.all(np.isfinite(J))):
+                break                       # a point off the loop's domain (a NaN residual): keep the solution
+            try:
+                U, sv, Vt = np.linalg.svd(J)
+            except np.linalg.LinAlgError:
+                break
             rank = int(np.sum(sv > 1e-10 * max(sv[0], 1e-300))) if len(sv) else 0
             z_new = Vt[:rank].T @ ((U[:, :rank].T @ (J @ z - r)) / sv[:rank])
             if not np.all(np.isfinite(z_new)) or np.array_equal(z_new, z):
@@ -126,6 +131,8 @@ class NewtonStage:
             z = z_new
             W[self.slots] = z
             r = np.asarray(self.residual(W), dtype=float).ravel()
+            if not np.all(np.isfinite(r)):
+                break
             J = self._jacobian(W, r, len(z))
             scale = 1.0 + float(np.max(np.abs(J) @ np.abs(z)))
             if np.all(np.abs(r) <= 1e-8 * scale):

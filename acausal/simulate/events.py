@@ -1160,10 +1160,13 @@ class HybridRunner:
         i = np.arange(n)
         factors = (0.5 + (i * 0.6180339887498949) % 1.0) * np.where(i % 2 == 0, 1.0, -1.0)
         moved = x + 1e-6 * (np.abs(x) + self.scale) * factors
+        W = self.ev.W.copy()                # (the probe leaves the work vector, a Newton block's start, as it was)
         try:
             other = float(self.ev.full(t, moved)[slot])
         except SimulationError:
             return True
+        finally:
+            self.ev.W[:] = W
         return not other == value
 
     def _record(self, ts, xs, d, tmid):

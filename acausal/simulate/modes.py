@@ -48,11 +48,20 @@ def _start_only(spec) -> bool:
     declares `decides_at_start_only` (its decide() returns None whenever `initial` is False)."""
     flag = spec.__dict__.get("_start_only")
     if flag is None:
-        from ..lang.components import Component
-        cls = type(spec.instance)
-        flag = spec.__dict__["_start_only"] = bool(getattr(cls, "decides_at_start_only", False)
-                                                   or cls.decide is Component.decide)
+        flag = spec.__dict__["_start_only"] = start_only_class(type(spec.instance))
     return flag
+
+
+def start_only_class(cls) -> bool:
+    """Whether component class `cls` decides only its start mode: it does not override `Component.decide`,
+    or `decides_at_start_only` is True and declared by the class that defines its `decide()` or by a subclass
+    of it (a subclass that overrides `decide()` without declaring it again is asked at every event)."""
+    from ..lang.components import Component
+    if cls.decide is Component.decide:
+        return True
+    owner = next(c for c in cls.__mro__ if "decide" in c.__dict__)
+    declared = next((c for c in cls.__mro__ if "decides_at_start_only" in c.__dict__), None)
+    return bool(declared is not None and declared.__dict__["decides_at_start_only"] and issubclass(declared, owner))
 
 
 def _values(spec, vals) -> ModeValues:

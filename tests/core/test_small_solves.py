@@ -188,3 +188,73 @@ def test_start_only_decisions_are_the_full_decisions():
                         h.__dict__["_start_only"] = True
                     assert [(str(e), r) for e, r in fast] == [(str(e), r) for e, r in slow]
                     assert np.array_equal(fast_d, slow_d)
+
+
+def test_start_only_is_not_inherited_by_a_decide_override():
+    """A subclass of a start-only class that overrides decide() without declaring the flag again is asked at
+    every event; one that declares it again, or only inherits decide(), is not."""
+    from acausal import Component
+    from acausal.library.actuators import OnOffSolenoidValve
+    from acausal.library.rotational import Clutch, Inertia
+    from acausal.simulate.modes import start_only_class
+
+    class Acts(OnOffSolenoidValve):
+        def decide(self, mode, values, initial):
+            return "off"
+
+    class Declares(Acts):
+        decides_at_start_only = True
+
+        def decide(self, mode, values, initial):
+            return None if not initial else "off"
+
+    class Inherits(OnOffSolenoidValve):
+        pass
+    assert start_only_class(OnOffSolenoidValve) and start_only_class(Inherits) and start_only_class(Declares)
+    assert not start_only_class(Acts)
+    assert not start_only_class(Clutch)
+    assert start_only_class(Inertia) and start_only_class(Component)
+
+
+# -- the probe of a guard's dependence on the states ---------------------------------------------------------
+
+def test_moved_by_states_leaves_the_work_vector_as_it_was():
+    """`HybridRunner._moved_by_states` evaluates at perturbed states; the evaluator's work vector (a Newton
+    block's start for the next evaluation) is what it was before."""
+    class Ev:
+        def __init__(self):
+            self.W = np.array([0.0, 0.5, 1.0, 2.0, 7.0])
+
+        def full(self, t, x):
+            self.W[2:4] = x
+            self.W[4] = -1.0                     # a Newton block's solution written into W
+            return np.array([x[0] - x[1]])
+
+    class Runner:
+        pass
+    runner = Runner()
+    runner.n, runner.scale, runner.ev = 2, np.ones(2), Ev()
+    before = runner.ev.W.copy()
+    assert HybridRunner._moved_by_states(runner, 0.0, np.array([1.0, 2.0]), 0, -1.0)
+    assert np.array_equal(runner.ev.W, before)
+
+
+# -- rank-deficient Newton loops ------------------------------------------------------------------------------
+
+def test_minimum_norm_steps_keep_the_newton_solution_where_the_residual_is_not_a_number():
+    """A rank-deficient loop (its second row twice the first) with a kink, whose Newton solution (2, -1)
+    solves while its minimum-norm projection (0.5, 0.5) lands across the kink; the minimum-norm step from
+    there goes where the residual is NaN (a square root of a negative number). The block keeps the Newton
+    solution (it raised LinAlgError from the SVD of a NaN Jacobian)."""
+    from acausal.compiler.stages import NewtonStage
+
+    def residual(W):
+        z0, z1 = W[0], W[1]
+        with np.errstate(invalid="ignore"):
+            r1 = z0 + z1 - 1.0 + max(0.0, z1 - z0 + 0.1) + 0.0 * np.sqrt(z0 - 0.01)
+        return np.array([r1, 2.0 * r1])
+    stage = NewtonStage(slots=np.array([0, 1]), residual=residual, jacobian=None, names=("a", "b"),
+                        origins=("demo",))
+    W = np.array([2.0, -1.0])
+    stage.run(W)
+    assert W.tolist() == [2.0, -1.0] and residual(W).tolist() == [0.0, 0.0]
