@@ -1062,7 +1062,8 @@ class HybridRunner:
             if r >= 0:
                 cur[r] = 1.0 - cur[r]
             g = full[lo:lo + n_rel].tolist()
-            good = bool(np.isfinite(full).all())
+            good = math.isfinite(sum(full.tolist())) if len(full) <= 64 else False
+            good = good or bool(np.isfinite(full).all())     # (a finite sum: every value finite)
             for i in range(n_rel):
                 if i == r:
                     continue                   # the toggled relation keeps its value and its scale
