@@ -193,19 +193,20 @@ class LinearStage:
         raise exc
 
 
-def _small_solve(v, k):
-    """Gaussian elimination with partial pivoting on Python floats (k <= 4): A = v[:k*k], b = v[k*k:]."""
+def _small_solve(v, k, tiny=0.0):
+    """Gaussian elimination with partial pivoting on Python floats (k <= 4): A = v[:k*k], b = v[k*k:]; None
+    where a pivot is at most `tiny` in magnitude (default: exactly zero)."""
     if k == 1:
-        return None if v[0] == 0.0 else [v[1] / v[0]]
+        return None if abs(v[0]) <= tiny else [v[1] / v[0]]
     if k == 2:
         a, b_, c, d, e, f = v
         if abs(c) > abs(a):                  # pivot on the larger first-column entry
             a, b_, c, d, e, f = c, d, a, b_, f, e
-        if a == 0.0:
+        if abs(a) <= tiny:
             return None
         m = c / a
         d2 = d - m * b_
-        if d2 == 0.0:
+        if abs(d2) <= tiny:
             return None
         z1 = (f - m * e) / d2
         return [(e - b_ * z1) / a, z1]
@@ -213,7 +214,7 @@ def _small_solve(v, k):
     b = v[k * k:]
     for c in range(k):
         p = max(range(c, k), key=lambda r: abs(A[r][c]))
-        if A[p][c] == 0.0:
+        if abs(A[p][c]) <= tiny:
             return None
         if p != c:
             A[c], A[p] = A[p], A[c]

@@ -271,6 +271,12 @@ def _computed_entries(h, params) -> tuple:
         if any(s_.name not in params for s_ in e.free_symbols))
 
 
+def all_finite(a) -> bool:
+    """np.isfinite(a).all() of a 1-d float array; for a few values from their sum in Python floats (finite
+    only where every value is; where it is not, or overflows, the element-wise test decides)."""
+    return (len(a) <= 64 and math.isfinite(sum(a.tolist()))) or bool(np.isfinite(a).all())
+
+
 def _same(a, b) -> bool:
     """np.array_equal for two float arrays: same shape and every element equal (NaN differs from itself).
     A few values are compared as Python floats (numpy's reduction costs microseconds on arrays of a few
@@ -727,8 +733,7 @@ class HybridRunner:
         or probes are not finite (a stuck element against a prescribed motion: its constraint torque is a
         division by zero where the loop has no tear to be singular in) is a combination that does not solve."""
         full = self.ev.full(t, x)
-        # (the sum of finite values is finite unless it overflows: then the element-wise test decides)
-        if math.isfinite(sum(full.tolist()) if len(full) <= 64 else full.sum()) or np.isfinite(full).all():
+        if all_finite(full):
             return full
         g = full[self.n:]
         bad = [h.component for h, off in zip(self.hybrid, self.guard_offsets)
@@ -1062,8 +1067,7 @@ class HybridRunner:
             if r >= 0:
                 cur[r] = 1.0 - cur[r]
             g = full[lo:lo + n_rel].tolist()
-            good = math.isfinite(sum(full.tolist())) if len(full) <= 64 else False
-            good = good or bool(np.isfinite(full).all())     # (a finite sum: every value finite)
+            good = all_finite(full)
             for i in range(n_rel):
                 if i == r:
                     continue                   # the toggled relation keeps its value and its scale
@@ -1099,15 +1103,7 @@ class HybridRunner:
         a parameter probe is left out; with a clutch's fn_scale = fn_max = 32 N the band was 3.2e-11 N, as
         large as a normal force of amplitude 1e-12 fn_max, whose zero crossing after the engagement was then
         taken for round-off and the clutch slid on with fn < 0, producing energy)."""
-        vals = values.tolist()
-        m = 1.0
-        for i in self._computed[hi]:
-            v = abs(vals[i])
-            if v > m:
-                m = v
-            elif v != v:
-                return 1e-12
-        return 1e-12 * m
+        return 1e-12 * _abs_max_1(np.take(values, self._computed[hi]))
 
     def _spurious_crossing(self, sol, gfuns, d, t, x):
         """{guard index: band} when the guard that ended the segment crossed 0 without leaving the round-off

@@ -15,6 +15,7 @@ import numpy as np
 from ..errors import ModelError
 from ..compiler.ir import Assign, LinearBlock
 from ..compiler.observed import statement_table, subset_source
+from ..compiler.stages import _small_solve
 from .compiled import _ProcessLocal
 from .evaluator import blocks_fn
 
@@ -59,42 +60,21 @@ SMALL_SQUARE = 4         # square steps up to this size: Gaussian elimination in
 
 
 def _square_solve(J, r):
-    """The solution s of J s = -r for a small square J by Gaussian elimination with partial pivoting in Python
-    floats (numpy's least-squares solve costs 15 us of set-up on a 2 x 2), or None where J is not clearly
-    regular (a pivot below 1e-10 of the largest, or a value that is not finite): the least-squares solve then
-    gives its minimum-norm step. For a regular J both are the one solution, up to round-off; elimination
-    leaves the zeros of a triangular J's solution exact (the least-squares solve left 1e-15 where a
-    start value was exact, and a further evaluation put it back)."""
-    A = J.tolist()
-    b = [-v for v in r.tolist()]
-    n = len(b)
-    if not all(math.isfinite(v) for row in A for v in row) or not all(map(math.isfinite, b)):
+    """The solution s of J s = -r for a small square J by the stages' Gaussian elimination with partial
+    pivoting in Python floats (`compiler.stages._small_solve`; numpy's least-squares solve costs 15 us of
+    set-up on a 2 x 2), or None where J is not clearly regular (a pivot at most 1e-10 of the largest entry,
+    or a value that is not finite): the least-squares solve then gives its minimum-norm step. For a regular
+    J both are the one solution, up to round-off; elimination leaves the zeros of a triangular J's solution
+    exact (the least-squares solve left 1e-15 where a start value was exact, and a further evaluation put
+    it back)."""
+    v = J.ravel().tolist() + [-x for x in r.tolist()]
+    if not all(map(math.isfinite, v)):
         return None
-    big = max(abs(v) for row in A for v in row)
+    big = max(map(abs, v[:J.size]))
     if big == 0.0:
         return None
-    for c in range(n):
-        p = max(range(c, n), key=lambda i: abs(A[i][c]))
-        if abs(A[p][c]) <= 1e-10 * big:
-            return None
-        if p != c:
-            A[c], A[p] = A[p], A[c]
-            b[c], b[p] = b[p], b[c]
-        piv = A[c][c]
-        for i in range(c + 1, n):
-            f = A[i][c] / piv
-            if f != 0.0:
-                row, prow = A[i], A[c]
-                for j in range(c + 1, n):
-                    row[j] -= f * prow[j]
-                b[i] -= f * b[c]
-    out = [0.0] * n
-    for c in range(n - 1, -1, -1):
-        v = b[c]
-        for j in range(c + 1, n):
-            v -= A[c][j] * out[j]
-        out[c] = v / A[c][c]
-    return np.array(out)
+    z = _small_solve(v, len(r), tiny=1e-10 * big)
+    return None if z is None else np.array(z)
 
 
 def gauss_newton(g, x, goal, *, max_iter: int, tol: float, weights=None, step_tol: float | None = None,

@@ -86,14 +86,12 @@ def decide(spec, t, vals, d, new_d, initial, discrete_names, fired=None, first=T
         k = discrete_names.index(spec.mode_var)
     m = int(round(float(d[k])))
     label = spec.labels[m]
+    values = None
     if not initial and _start_only(spec):
         # its decide() has nothing to say after the start (`Component.decides_at_start_only`): the declared
         # transitions decide, on the guard values alone
         guards = vals.tolist()[:_spec_info(spec)[1]] if isinstance(vals, np.ndarray) else \
             [float(x) for x in vals][:_spec_info(spec)[1]]
-        if fired is not None:
-            guards[fired] = max(guards[fired], 0.0) + 1e-300
-        new = None
     else:
         values = _values(spec, vals)
         if fired is not None:
@@ -101,10 +99,10 @@ def decide(spec, t, vals, d, new_d, initial, discrete_names, fired=None, first=T
         if history:
             names = _spec_info(spec)[2]
             values.fired_at_t = frozenset(names[g] for g in history if g in names)
-        if fired is not None:
-            values.guards[fired] = max(values.guards[fired], 0.0) + 1e-300
         guards = values.guards
-        new = spec.instance.decide(label, values, initial)
+    if fired is not None:
+        guards[fired] = max(guards[fired], 0.0) + 1e-300
+    new = None if values is None else spec.instance.decide(label, values, initial)
     taken = None
     if new is None:
         new = label

@@ -9,7 +9,6 @@ from __future__ import annotations
 
 import difflib
 import logging
-import math
 import time as _time
 
 import numpy as np
@@ -18,7 +17,7 @@ from scipy.integrate import LSODA, OdeSolver
 from ..errors import SINGULAR_HINT, ModelError, SimulationError
 from .compiled import applicability, not_applicable_error, simulate_cvodes
 from .evaluator import RhsEvaluator, blocks_fn, input_functions, parameter_vector, time_event_times
-from .events import HybridRunner, integrate
+from .events import HybridRunner, all_finite, integrate
 from .initial import initial_state
 from .jit import BDF_MAX_STATES, JitSegments, applicability as jit_applicability
 from .segment import solve_segment
@@ -79,8 +78,7 @@ def _check_finite_start(cm, ev, x, t0):
         return
     with np.errstate(all="ignore"):
         f = ev.full(t0, x)[:num.n_states]
-    # (the sum of finite values is finite unless it overflows: then the element-wise test decides)
-    if math.isfinite(sum(f.tolist()) if len(f) <= 64 else f.sum()) or np.isfinite(f).all():
+    if all_finite(f):
         return
     bad = [f"der({num.state_names[i]})" for i in range(num.n_states) if not np.isfinite(f[i])]
     if bad:
